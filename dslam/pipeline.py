@@ -22,9 +22,9 @@ from dslam.eval.loops import evaluate_loops
 from dslam.eval.place import pcm_outlier_test, recall_offline
 from dslam.eval.metrics import evaluate_trajectory
 from dslam.eval.joint import joint_ate, shared_frame_tracks
-from dslam.eval.plots import plot_shared, plot_trajectories
+from dslam.eval.plots import plot_shared, plot_step_times, plot_trajectories
 from dslam.eval.bandwidth import bandwidth_summary, bandwidth_table, write_message_log
-from dslam.eval.summary import robots_table, write_summary
+from dslam.eval.summary import robots_table, team_table, write_summary
 from dslam.eval.trajectory_io import write_trajectory
 from dslam.progress import NullProgress, Progress
 from dslam.team import Team
@@ -32,14 +32,27 @@ from dslam.team import Team
 log = logging.getLogger(__name__)
 
 
-def backend_timing(team) -> dict:
-    """Per-step times of every robot's back end: mean, p99 and the series (ms)."""
-    out = {}
+def backend_timing(team, kind: str) -> dict:
+    """Per-step times of every robot's back end (ms): mean, p99, and the series, one entry per step (a
+    keyframe or a loop), with the number of own keyframes in the graph at that step (Figure 4's x axis)."""
+    out = {"kind": kind}
     for robot in team.robots:
         ms = robot.backend.step_ms if robot.backend is not None else []
         out[robot.name] = {"mean": float(np.mean(ms)) if ms else None,
-                           "p99": float(np.percentile(ms, 99)) if ms else None, "series": [round(v, 3) for v in ms]}
+                           "p99": float(np.percentile(ms, 99)) if ms else None, "series": [round(v, 3) for v in ms],
+                           "keyframes": list(robot.backend.step_keyframes) if robot.backend is not None else []}
     return out
+
+
+def compute_budget(stages_s: dict, duration_s: float) -> dict:
+    """A robot's cost against KISS-ICP alone on the same scans in the same run, and against real time.
+
+    ``stages_s`` holds the seconds of each stage; ``scans`` (reading or simulating the scan) is the
+    dataset's cost, not the robot's, and is left out of the compute time."""
+    compute = sum(v for k, v in stages_s.items() if k != "scans")
+    odometry = stages_s.get("odometry", 0.0)
+    return {"compute_s": compute, "odometry_s": odometry, "vs_odometry": compute / max(odometry, 1e-9),
+            "data_s": duration_s, "real_time_factor": duration_s / max(compute, 1e-9)}
 
 
 class Pipeline:
@@ -95,8 +108,10 @@ class Pipeline:
             self.odometry[robot.name] = robot.poses
             stages = dict(robot.stages_s, scans=self.team.scan_s[k])
             entry = robot.summary()
+            duration = float(self.views[k].times[-1] - self.views[k].times[0]) if len(self.views[k]) else 0.0
             entry["timing"] = {"wall_s": sum(stages.values()), "stages_s": stages,
-                               "odometry_hz": entry["frames"] / max(stages["odometry"], 1e-9)}
+                               "odometry_hz": entry["frames"] / max(stages["odometry"], 1e-9),
+                               **compute_budget(stages, duration)}
             self.summary["robots"][robot.name] = entry
         self.summary["bandwidth"] = bandwidth_summary(self.team)
 
@@ -117,7 +132,7 @@ class Pipeline:
             for name, v in joint.get("backend", {}).items():
                 self.summary["robots"][name]["ate_joint_rmse_m"] = v
                 self.summary["robots"][name]["odometry_ate_joint_rmse_m"] = joint["odometry"][name]
-            self.summary["timing"]["backend_step_ms"] = backend_timing(self.team)
+            self.summary["timing"]["backend_step_ms"] = backend_timing(self.team, self.cfg.backend.kind.value)
         if self.cfg.loops.enabled and all(v.gt_poses is not None for v in self.views):
             loops = evaluate_loops(self.team)
             loops["recall_at_1_offline"] = recall_offline(self.team, base=self.cfg.loops)
@@ -141,6 +156,10 @@ class Pipeline:
             if est:
                 plot_shared(self.out / "plots" / "shared_frame.png", est, gt,
                             f"{self.cfg.name}: shared frame of {self.team.robots[0].reference}")
+            if "backend_step_ms" in self.summary["timing"]:
+                plot_step_times(self.out / "plots" / "backend_step_ms.png", self.summary["timing"]["backend_step_ms"],
+                                f"{self.cfg.name}: back-end step time")
         (self.out / "summary.md").write_text(
-            f"# {self.cfg.name}\n\n{robots_table(self.summary)}\n\n{bandwidth_table(self.summary)}\n")
+            f"# {self.cfg.name}\n\n{robots_table(self.summary)}\n\n{team_table(self.summary)}\n\n"
+            f"{bandwidth_table(self.summary)}\n")
         write_message_log(self.out / "messages.csv", self.team.bus.stats.records)

@@ -12,7 +12,7 @@ from collections import Counter, defaultdict
 
 import numpy as np
 
-from dslam.backend.sliding_window import SlidingWindow
+from dslam.backend import make_backend
 from dslam.comm.bus import Bus
 from dslam.comm.codec import DecodeError, decode, encode
 from dslam.comm.messages import TOPIC, Header, Message, Submap2D, Submap25D, heights_from_occupancy
@@ -39,8 +39,9 @@ class Robot:
         self.rejected: Counter[str] = Counter()
         self.stages_s: Counter[str] = Counter()
         self.loops = LoopDetector(cfg.loops) if cfg.loops.enabled else None
-        self.backend = SlidingWindow(cfg.backend.sliding_window) if cfg.backend.enabled else None
+        self.backend = make_backend(cfg.backend)
         self._fed_loops: set[tuple[str, int, int]] = set()
+        self.loops_removed = 0
         self.reference = cfg.backend.reference or cfg.robots[0].name
         for v in cfg.comm.send:
             bus.subscribe(name, TOPIC[v.kind], self.on_message)
@@ -110,17 +111,23 @@ class Robot:
             self._feed_backend()
 
     def _feed_backend(self) -> None:
-        """Hand loops that PCM has newly accepted to the sliding window (once each)."""
+        """Keep the back end's loops equal to PCM's accepted set: add new ones, remove those PCM dropped."""
         if self.backend is None or not self.keyframes:
             return
         t0 = time.perf_counter()
+        accepted = {}
         for peer in list(self.loops.pcm):
             for loop in self.loops.accepted(peer):
-                key = (peer, loop.i, loop.j)
-                if key not in self._fed_loops and loop.i in self.backend.estimate:
-                    self._fed_loops.add(key)
-                    self.backend.add_loop(peer, loop.i, loop.T_odom_peer, loop.T_own_peer)
+                accepted[(peer, loop.i, loop.j)] = loop
+        for key in sorted(self._fed_loops - accepted.keys()):
+            self._fed_loops.discard(key)
+            self.loops_removed += self.backend.remove_loop(key)
+        for key, loop in accepted.items():
+            if key not in self._fed_loops and loop.i in self.backend.estimate:
+                self._fed_loops.add(key)
+                self.backend.add_loop(key[0], loop.i, loop.T_odom_peer, loop.T_own_peer, j=loop.j, loop_id=key)
         self.stages_s["backend"] += time.perf_counter() - t0
+
     # -- results -------------------------------------------------------------------------------------
     @property
     def poses(self) -> np.ndarray:
@@ -161,4 +168,5 @@ class Robot:
             "submaps_received": {s: len(m) for s, m in self.peer_submaps.items()},
             "messages_rejected": dict(self.rejected),
             "loops_in_backend": len(self._fed_loops),
+            "loops_removed_from_backend": self.loops_removed,
         }

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from dslam.datasets import kitti_format as kf
-from dslam.geometry import make_T, rot_z
+from dslam.geometry import inv, make_T, rot_z, se2_to_T
 from dslam.sim.params import SensorParams, TrafficParams, WorldParams
 from dslam.sim.routes import RouteParams, procedural_route
 
@@ -79,9 +79,27 @@ def box_scene(seed: int = 0, n_boxes: int = 60, extent: float = 80.0) -> np.ndar
 
 def grid_seen_from(scene: np.ndarray, T_world_sensor: np.ndarray, radius: float = 50.0, params=None):
     """2.5D height grid of the scene points within ``radius`` of the sensor, in the sensor frame."""
-    from dslam.geometry import inv, transform_points
+    from dslam.geometry import transform_points
     from dslam.maps.heightgrid import GridParams, build_height_grid
 
     local = transform_points(inv(T_world_sensor), scene)
     local = local[np.linalg.norm(local[:, :2], axis=1) < radius]
     return build_height_grid(local, np.zeros(3), params or GridParams(max_rays=0))
+
+
+# -- pose graphs -----------------------------------------------------------------------------------
+def two_robot_graph(n=30):
+    """Own keyframes along a gentle arc; a peer driving back, its frame rotated and shifted."""
+    own = [make_T(rot_z(0.02 * k), np.array([4.0 * k, 0.1 * k * k / 10, 0.0])) for k in range(n)]
+    T_frames = se2_to_T(15.0, -8.0, 0.9)  # the peer's odometry frame in ours (unknown to the robot)
+    peer_world = [se2_to_T(4.0 * (n - 1 - k), 3.0, np.pi) for k in range(n)]
+    peer_odom = [inv(T_frames) @ P for P in peer_world]
+    return own, T_frames, peer_world, peer_odom
+
+
+def drifting(poses, yaw_per_step=0.002):
+    """Odometry with a small yaw drift per step (in the first pose's frame)."""
+    out = [poses[0]]
+    for a, b in zip(poses[:-1], poses[1:]):
+        out.append(out[-1] @ (inv(a) @ b) @ make_T(rot_z(yaw_per_step)))
+    return out

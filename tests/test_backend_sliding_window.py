@@ -1,24 +1,9 @@
 import numpy as np
 
 from dslam.backend.sliding_window import SlidingWindow, SlidingWindowParams
-from dslam.geometry import inv, make_T, rot_z, se2_to_T
-
-
-def _truth(n=30):
-    """Own keyframes along a gentle arc; a peer driving back, its frame rotated and shifted."""
-    own = [make_T(rot_z(0.02 * k), np.array([4.0 * k, 0.1 * k * k / 10, 0.0])) for k in range(n)]
-    T_frames = se2_to_T(15.0, -8.0, 0.9)  # the peer's odometry frame in ours (unknown to the robot)
-    peer_world = [se2_to_T(4.0 * (n - 1 - k), 3.0, np.pi) for k in range(n)]
-    peer_odom = [inv(T_frames) @ P for P in peer_world]
-    return own, T_frames, peer_world, peer_odom
-
-
-def _drifting(poses, yaw_per_step=0.002):
-    """Odometry with a small yaw drift per step (in the first pose's frame)."""
-    out = [poses[0]]
-    for a, b in zip(poses[:-1], poses[1:]):
-        out.append(out[-1] @ (inv(a) @ b) @ make_T(rot_z(yaw_per_step)))
-    return out
+from dslam.geometry import inv
+from tests.helpers import drifting as _drifting
+from tests.helpers import two_robot_graph as _truth
 
 
 def test_window_without_loops_follows_odometry():

@@ -28,10 +28,12 @@ def test_every_command_has_help(args):
     assert r.exit_code == 0 and "Usage" in r.output
 
 
-def test_run_writes_the_results_folder(tmp_path):
+@pytest.mark.parametrize("backend", ["sliding_window", "global"])
+def test_run_writes_the_results_folder(tmp_path, backend):
     out = tmp_path / "out"
-    r = runner.invoke(app, ["run", str(_tiny_config(tmp_path)), "--out", str(out)])
+    r = runner.invoke(app, ["run", str(_tiny_config(tmp_path)), "--out", str(out), "--set", f"backend={backend}"])
     assert r.exit_code == 0, r.output
+    assert "x real time" in r.output and "loops found" in r.output  # both tables printed
     s = json.loads((out / "summary.json").read_text())
     for name in ("r0", "r1"):
         robot = s["robots"][name]
@@ -50,8 +52,14 @@ def test_run_writes_the_results_folder(tmp_path):
     assert b["submap_bytes_mean"]["3d"] > b["submap_bytes_mean"]["2.5d"]
     assert s["robots"]["r0"]["keyframes"] > 3 and s["robots"]["r1"]["submaps_received"]["r0"] > 3
     assert s["joint"]["reference"] == "r0" and "r0" in s["joint"]["robots_in_shared_frame"]
+    assert s["timing"]["backend_step_ms"]["kind"] == backend
     steps = s["timing"]["backend_step_ms"]["r0"]
-    assert steps["mean"] > 0 and len(steps["series"]) >= s["robots"]["r0"]["keyframes"]
+    assert steps["mean"] > 0 and len(steps["series"]) == len(steps["keyframes"]) >= s["robots"]["r0"]["keyframes"]
+    assert (out / "plots" / "backend_step_ms.png").stat().st_size > 1000
+    budget = s["robots"]["r1"]["timing"]
+    assert budget["vs_odometry"] >= 1.0 and budget["real_time_factor"] > 0 and budget["data_s"] > 4.0
+    assert {"candidates", "accepted", "false_positive"} <= set(s["loops"])
+    assert "x odometry" in (out / "summary.md").read_text()
     log = (out / "messages.csv").read_text().splitlines()
     assert log[0].startswith("seq,topic,sender") and len(log) == b["messages"] + 1
 

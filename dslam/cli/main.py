@@ -51,7 +51,7 @@ def run(
     _logging(verbose)
     from dslam.cli.progress import RichProgress
     from dslam.config import load_config
-    from dslam.eval.summary import robots_table
+    from dslam.eval.summary import robots_table, team_table
     from dslam.pipeline import Pipeline
 
     try:
@@ -59,7 +59,8 @@ def run(
         summary = Pipeline(cfg, out, RichProgress()).run()
     except DslamError as e:
         _fail(e)
-    console.print(robots_table(summary))
+    console.print(robots_table(summary), soft_wrap=True)  # Markdown tables: never re-wrapped
+    console.print(team_table(summary), soft_wrap=True)
     console.print(f"results written to [bold]{out.resolve()}[/] (summary.json, summary.md, plots/, trajectories/)")
 
 

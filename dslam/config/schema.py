@@ -11,7 +11,7 @@ from typing import Any
 from kiss_icp.config.config import AdaptiveThresholdConfig, DataConfig, MappingConfig, RegistrationConfig
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from dslam.backend.sliding_window import SlidingWindowParams
+from dslam.backend import BackendKind, GlobalParams, SlidingWindowParams
 from dslam.comm.inprocess import BusConfig
 from dslam.comm.messages import Variant
 from dslam.frontend.keyframes import KeyframeParams
@@ -120,9 +120,18 @@ class CommConfig(Strict):
 
 
 class BackendConfig(Strict):
+    """``backend: global`` (or ``sliding_window``) is short for ``backend: {kind: global}``."""
+
     enabled: bool = True
+    kind: BackendKind = BackendKind.SLIDING_WINDOW
     reference: str | None = Field(None, description="robot whose odometry frame is the shared frame (default: first)")
     sliding_window: SlidingWindowParams = SlidingWindowParams()
+    global_graph: GlobalParams = GlobalParams()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _kind_shorthand(cls, v):
+        return {"kind": v} if isinstance(v, str) else v
 
 
 class EvalConfig(Strict):

@@ -55,3 +55,23 @@ def plot_shared(path: str | Path, est: dict[str, np.ndarray], gt: dict[str, np.n
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_step_times(path: str | Path, timing: dict, title: str) -> Path:
+    """Back-end time per optimisation step against the number of own keyframes (Figure 4 of Han 2024)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for name, t in timing.items():
+        if isinstance(t, dict) and t.get("series"):
+            ax.plot(t["keyframes"], t["series"], ".", ms=2, label=f"{name} ({timing.get('kind', '')})")
+    ax.set_xlabel("own keyframes in the graph")
+    ax.set_ylabel("step time [ms]")
+    ax.set_yscale("log")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -46,3 +46,28 @@ def robots_table(summary: dict) -> str:
             f"{_fmt(t.get('wall_s'), 1)} | {_fmt(st.get('odometry'), 1)} | {_fmt(st.get('scans'), 1)} |"
         )
     return "\n".join(rows)
+
+
+def team_table(summary: dict) -> str:
+    """Markdown table: loops, back end, bytes and compute per robot, against odometry and real time."""
+    loops = summary.get("loops", {})
+    steps = summary.get("timing", {}).get("backend_step_ms", {})
+    head = ("| robot | loops found | accepted | false | back end | step mean [ms] | step p99 [ms] | bytes sent "
+            "| compute [s] | x odometry | x real time |")
+    rows = [head, "|" + "---|" * 11]
+    by_robot = summary.get("bandwidth", {}).get("by_robot", {})
+    for name, r in summary["robots"].items():
+        t, lp, st = r.get("timing", {}), loops.get("per_robot", {}).get(name, {}), steps.get(name, {})
+        sent = by_robot.get(name, {}).get("sent_bytes")
+        rows.append(
+            f"| {name} | {_fmt(lp.get('candidates'))} | "
+            f"{_fmt(lp.get('accepted'))} | {_fmt(lp.get('false_positive'))} | {steps.get('kind', 'n/a')} | "
+            f"{_fmt(st.get('mean'), 2)} | {_fmt(st.get('p99'), 2)} | {_fmt(sent)} | {_fmt(t.get('compute_s'), 1)} | "
+            f"{_fmt(t.get('vs_odometry'), 2)} | {_fmt(t.get('real_time_factor'), 2)} |"
+        )
+    wall = summary.get("timing", {}).get("wall_s")
+    rows.append(f"\nLoops over the team: {_fmt(loops.get('candidates'))} found, {_fmt(loops.get('accepted'))} "
+                f"accepted, {_fmt(loops.get('false_positive'))} false. Wall time of the run: {_fmt(wall, 1)} s "
+                "(scan simulation included; compute excludes it). 'x odometry' is compute over KISS-ICP's own "
+                "time on the same scans in this run; 'x real time' is data duration over compute.")
+    return "\n".join(rows)

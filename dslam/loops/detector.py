@@ -19,7 +19,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from dslam.geometry import inv
-from dslam.loops.icp import IcpParams, refine, target_cloud
+from dslam.loops.icp import IcpParams, as_target, refine, target_points
 from dslam.loops.pcm import LoopHypothesis, Pcm, PcmParams
 from dslam.loops.se2 import from_xyyaw, to_xyyaw
 from dslam.maps.heightgrid import HeightGrid
@@ -63,21 +63,26 @@ def best_match(recognizer, db: DescriptorDB, desc, params: LoopParams, timing: d
     estimated offset) wins. RING's score is blind to translation, so keyframes along one street score
     alike; the nearest one overlaps most and is the place itself.
     """
-    best = None
     t0 = time.perf_counter()
     matches = db.query(desc, params.top_k)
     t1 = time.perf_counter()
+    posed = []  # (offset, match, xyyaw) of every match above the threshold
     for m in matches:
         if m.score < params.threshold:
             break
-        xyyaw, quality = recognizer.verify(desc, db.descriptor(m.key), m.yaw)
-        offset = float(np.hypot(xyyaw[0], xyyaw[1]))
-        if quality >= params.min_aligned and (best is None or offset < best[2]):
-            best = (m, xyyaw, offset)
+        target = db.descriptor(m.key)
+        xyyaw, _ = recognizer.relative_pose(desc, target, m.yaw)
+        posed.append((float(np.hypot(xyyaw[0], xyyaw[1])), m, xyyaw, target))
+    best = None
+    # the nearest match whose aligned images agree: check them nearest first, stop at the first that does
+    for offset, m, xyyaw, target in sorted(posed, key=lambda p: p[0]):
+        if recognizer.aligned_score(desc, target, xyyaw) >= params.min_aligned:
+            best = (m, xyyaw)
+            break
     if timing is not None:
         timing["query"].append(1000 * (t1 - t0))
         timing["verify"].append(1000 * (time.perf_counter() - t1))
-    return None if best is None else best[:2]
+    return best
 
 
 @dataclass
@@ -140,7 +145,8 @@ class LoopDetector:
         desc = self._describe(grid)
         self.own_db.add(kf, desc)
         self.own_grids[kf], self.own_poses[kf] = grid, T_odom
-        self.own_targets[kf] = target_cloud(grid, cloud, self.params.icp)
+        # the target's normals are estimated when a candidate first needs them: most keyframes never do
+        self.own_targets[kf] = target_points(grid, cloud, self.params.icp).astype(np.float32)
         for peer, db in self.peer_db.items():
             found = self._query(db, desc)
             if found is not None:  # we are the query: the pose is T_peer_own
@@ -168,6 +174,8 @@ class LoopDetector:
         c = Candidate(own_kf, peer, peer_kf, score, np.asarray(coarse, float))
         self.candidates.append(c)
         t0 = time.perf_counter()
+        if isinstance(self.own_targets[own_kf], np.ndarray):
+            self.own_targets[own_kf] = as_target(self.own_targets[own_kf])
         r = refine(self.peer_grids[peer][peer_kf], self.own_targets[own_kf], c.coarse, self.params.icp)
         self.timing_ms["icp"].append(1000 * (time.perf_counter() - t0))
         c.refined, c.fitness = r.xyyaw, r.fitness

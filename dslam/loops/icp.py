@@ -21,8 +21,8 @@ from dslam.maps.heightgrid import HeightGrid, heights_above_ground
 
 class IcpParams(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    distances_m: list[float] = Field(default_factory=lambda: [3.0, 1.5, 0.75], min_length=1)
-    max_iterations: int = Field(30, ge=1)
+    distances_m: list[float] = Field(default_factory=lambda: [2.0, 0.75], min_length=1)
+    max_iterations: int = Field(20, ge=1)
     min_fitness: float = Field(0.5, ge=0, le=1, description="share of query points matched at the last scale")
     column_step_m: float = Field(1.0, gt=0)
     column_cap_m: float = Field(8.0, gt=0)
@@ -55,15 +55,22 @@ def _cloud(points: np.ndarray, normals: bool) -> o3d.geometry.PointCloud:
     return pc
 
 
-def target_cloud(grid: HeightGrid, cloud: np.ndarray | None, p: IcpParams = IcpParams()) -> o3d.geometry.PointCloud:
-    """ICP target of an own keyframe: its real points (heights above the local ground, obstacles only)
-    when the cloud is at hand, else its grid columns; with normals."""
+def target_points(grid: HeightGrid, cloud: np.ndarray | None, p: IcpParams = IcpParams()) -> np.ndarray:
+    """ICP target points of an own keyframe (N, 3; keyframe frame, z above the local ground): its real
+    points, obstacles only, when the cloud is at hand, else its grid columns."""
     if cloud is not None and grid.ground is not None:
         pts = heights_above_ground(grid, cloud)
-        pts = pts[(pts[:, 2] >= p.min_height_m) & (pts[:, 2] <= p.column_cap_m)]
-    else:
-        pts = grid_points(grid, p)
-    return _cloud(pts, True)
+        return pts[(pts[:, 2] >= p.min_height_m) & (pts[:, 2] <= p.column_cap_m)]
+    return grid_points(grid, p)
+
+
+def target_cloud(grid: HeightGrid, cloud: np.ndarray | None, p: IcpParams = IcpParams()) -> o3d.geometry.PointCloud:
+    """:func:`target_points` as an open3d cloud with normals, ready for :func:`refine`."""
+    return as_target(target_points(grid, cloud, p))
+
+
+def as_target(points: np.ndarray) -> o3d.geometry.PointCloud:
+    return _cloud(np.asarray(points, np.float64), True)
 
 
 def refine(query: HeightGrid, target: HeightGrid | o3d.geometry.PointCloud, guess_xyyaw: np.ndarray,

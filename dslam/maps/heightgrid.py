@@ -94,20 +94,32 @@ def build_height_grid(
 
 
 def _trace_free(grid: HeightGrid, points: np.ndarray, origin: np.ndarray, ground: np.ndarray, p: GridParams) -> None:
-    """Mark cells crossed low by rays from ``origin`` to (a subsample of) ``points`` as free."""
-    if p.max_rays == 0:
+    """Mark cells crossed low by rays from ``origin`` to (a subsample of) ``points`` as free.
+
+    Rays ending in one cell cross the same cells; the lowest of them is the one that proves most, so one
+    ray per end cell is traced, and only as far as the grid reaches."""
+    if p.max_rays == 0 or len(points) == 0:
         return
     step = max(1, len(points) // p.max_rays)
     ends = points[::step]
+    c = grid.cell_m
+    cells = np.floor((ends[:, :2] - origin[:2]) / c).astype(np.int64)
+    order = np.lexsort((ends[:, 2], cells[:, 1], cells[:, 0]))  # by cell, lowest first
+    cells, ends = cells[order], ends[order]
+    first = np.ones(len(ends), bool)
+    first[1:] = np.any(cells[1:] != cells[:-1], axis=1)
+    ends = ends[first]
     length = np.linalg.norm(ends[:, :2] - origin[:2], axis=1)
-    n_steps = int(np.ceil(length.max() / grid.cell_m)) if len(ends) else 0
+    reach = 0.5 * c * np.hypot(*grid.shape) + c  # from the centre to beyond a corner
+    n_steps = int(np.ceil(min(length.max(), reach) / c))
     if n_steps < 2:
         return
     # Samples strictly before each ray's end cell, one per cell length.
-    s = np.arange(1, n_steps)[None, :] * grid.cell_m / np.maximum(length[:, None], 1e-6)
-    valid = s < 1.0 - grid.cell_m / np.maximum(length[:, None], 1e-6)
-    samples = origin[None, None, :] + s[..., None] * (ends - origin)[:, None, :]
-    pts = samples[valid]
+    s = (np.arange(1, n_steps, dtype=np.float32)[None, :] * c / np.maximum(length[:, None], 1e-6)).astype(np.float32)
+    valid = s < 1.0 - c / np.maximum(length[:, None], 1e-6)
+    r, k = np.nonzero(valid)
+    sv = s[r, k][:, None]
+    pts = origin[None, :].astype(np.float32) + sv * (ends[r] - origin).astype(np.float32)
     ix, iy, inside = grid.cell_of(pts[:, :2])
     ix, iy, z = ix[inside], iy[inside], pts[inside, 2]
     low = z - ground[iy, ix] < p.ray_free_below_m

@@ -18,10 +18,11 @@ pose of the query keyframe in the map keyframe's frame, in SE(2) (x, y in metres
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
+import scipy.fft
 from scipy.ndimage import affine_transform
 
 from dslam.maps.heightgrid import HeightGrid
@@ -40,6 +41,14 @@ class RingDescriptor:
     spectrum_fft: np.ndarray  # (n_angles // 2 + 1, n_freq) complex64: rFFT along theta of the unit-norm S
     image: np.ndarray  # (n, n) float32 bird's-eye image, for the translation step
     cell_m: float
+    _image_fft: np.ndarray | None = field(default=None, repr=False)  # padded 2D spectrum, made on first use
+
+    @property
+    def image_fft(self) -> np.ndarray:
+        """Zero-padded 2D real FFT of the image (phase correlation against this descriptor reuses it)."""
+        if self._image_fft is None:
+            self._image_fft = padded_fft(self.image)
+        return self._image_fft
 
 
 def bev_image(grid: HeightGrid, height_clip_m: float) -> np.ndarray:
@@ -104,28 +113,34 @@ class Ring:
         Returns ``(xyyaw, peak)``, the peak being the normalised phase-correlation maximum.
         """
         best = None
-        for yaw in (yaw_mod_pi, yaw_mod_pi + np.pi):
-            rotated = rotate_image(query.image, yaw)
-            (tx, ty), peak = phase_correlate(target.image, rotated)
+        rotated = rotate_image(query.image, yaw_mod_pi)
+        # rotating by a further pi about the image centre flips both axes, exactly
+        spectra = padded_fft(np.stack([rotated, rotated[::-1, ::-1]]))
+        for yaw, spectrum in zip((yaw_mod_pi, yaw_mod_pi + np.pi), spectra):
+            (tx, ty), peak = _correlate_spectra(target.image_fft, spectrum, target.image.shape)
             if best is None or peak > best[1]:
                 best = (np.array([tx * target.cell_m, ty * target.cell_m, _wrap(yaw)]), peak)
         return best
 
 
     def verify(self, query: RingDescriptor, target: RingDescriptor, yaw_mod_pi: float) -> tuple[np.ndarray, float]:
-        """Relative pose and the normalised cross-correlation of the two images once aligned.
+        """Relative pose and :meth:`aligned_score` at it."""
+        xyyaw, _ = self.relative_pose(query, target, yaw_mod_pi)
+        return xyyaw, self.aligned_score(query, target, xyyaw)
+
+    def aligned_score(self, query: RingDescriptor, target: RingDescriptor, xyyaw: np.ndarray) -> float:
+        """Normalised cross-correlation of the two images once the query is moved by ``xyyaw``.
 
         The spectral score is blind to translation, so keyframes along one street score alike; after
         alignment their overlap, and this score, falls with the distance between them.
         """
-        xyyaw, _ = self.relative_pose(query, target, yaw_mod_pi)
         moved = transform_image(query.image, xyyaw[2], xyyaw[0] / target.cell_m, xyyaw[1] / target.cell_m)
         valid = (moved > 0) | (target.image > 0)
         a, b = moved[valid], target.image[valid]
         if a.size < 10:
-            return xyyaw, 0.0
+            return 0.0
         a, b = a - a.mean(), b - b.mean()
-        return xyyaw, float(a @ b / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-12))
+        return float(a @ b / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-12))
 
 
 def _wrap(a: float) -> float:
@@ -150,14 +165,22 @@ def transform_image(img: np.ndarray, yaw: float, tx: float, ty: float) -> np.nda
     return affine_transform(img, M, offset=offset, order=1, mode="constant", cval=0.0)
 
 
+def padded_fft(img: np.ndarray) -> np.ndarray:
+    """2D real FFT over the last two axes, zero-padded to twice the size (no wrap-around in correlation)."""
+    n0, n1 = img.shape[-2:]
+    return scipy.fft.rfft2(img, (2 * n0, 2 * n1), axes=(-2, -1))
+
+
 def phase_correlate(a: np.ndarray, b: np.ndarray) -> tuple[tuple[float, float], float]:
     """Shift (x, y) in pixels that moves image ``b`` onto ``a`` (a(p) ~ b(p - s)), and the peak value."""
-    n0, n1 = a.shape
-    pad = (2 * n0, 2 * n1)
-    Fa, Fb = np.fft.rfft2(a, pad), np.fft.rfft2(b, pad)
+    return _correlate_spectra(padded_fft(a), padded_fft(b), a.shape)
+
+
+def _correlate_spectra(Fa: np.ndarray, Fb: np.ndarray, shape: tuple[int, int]) -> tuple[tuple[float, float], float]:
+    pad = (2 * shape[0], 2 * shape[1])
     cross = Fa * np.conj(Fb)
     cross /= np.maximum(np.abs(cross), 1e-9)
-    r = np.fft.irfft2(cross, pad)
+    r = scipy.fft.irfft2(cross, pad)
     iy, ix = np.unravel_index(int(np.argmax(r)), r.shape)
     peak = float(r[iy, ix])
 

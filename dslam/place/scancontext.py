@@ -81,6 +81,10 @@ class ScanContext:
     def relative_pose(self, query, target, yaw: float) -> tuple[np.ndarray, float]:
         return np.array([0.0, 0.0, float(yaw)]), 1.0
 
+    def aligned_score(self, query, target, xyyaw) -> float:
+        """No geometric verification: every pose passes."""
+        return 1.0
+
     def verify(self, query, target, yaw: float) -> tuple[np.ndarray, float]:
-        """No geometric verification: the pose is the yaw alone, the quality 1."""
-        return self.relative_pose(query, target, yaw)
+        """The pose is the yaw alone, the quality 1."""
+        return self.relative_pose(query, target, yaw)[0], 1.0

@@ -1,0 +1,194 @@
+"""What the sliding window and the global baseline share: keys, noise models, the factors of eq. 3 of
+Han et al. 2024, and the bookkeeping of loops (added, and removed when PCM drops them).
+
+Variables (all ``T_odom_*`` in this robot's odometry frame, metres and radians):
+- ``x_k``: own keyframe k;
+- ``t_p``: ``T_own_peer``, the pose of peer p's odometry frame in ours;
+- ``q_n``: a peer keyframe expressed in our frame, tied to ``t_p`` by ``Between(t_p, q_n) = P_j``, the peer's
+  own estimate of that keyframe from its message (E_f-like prior from the last shared estimate).
+
+Factors: a prior on the first keyframe, odometry ``Between(x_{k-1}, x_k)``, and robust loop factors
+``Between(x_i, q_n) = T_own_peer``. Subclasses decide how a problem is solved (:meth:`_solve`), which key
+stands for own keyframe i in a loop (:meth:`_own_key`) and for a peer keyframe (:meth:`_peer_key`).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from abc import ABC, abstractmethod
+
+import gtsam
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from dslam.geometry import inv
+
+log = logging.getLogger(__name__)
+
+Sigmas = list[float]
+
+
+def _six(default: list[float]):
+    return Field(default_factory=lambda: list(default), min_length=6, max_length=6)
+
+
+class GraphParams(BaseModel):
+    """Noise of the factors, as 1-sigma (rotation rad x3, then translation m x3, gtsam's Pose3 order)."""
+
+    model_config = ConfigDict(extra="forbid")
+    prior_sigmas: Sigmas = _six([1e-4] * 3 + [1e-3] * 3)
+    # Per keyframe step (about 4 m): 0.5 mrad and 1 cm, a few times KISS-ICP's drift on the simulated data.
+    odom_sigmas: Sigmas = _six([0.0005] * 3 + [0.01] * 3)
+    # Planar loops from 2.5D submaps: two vehicles at one place stand on the same road surface, so their
+    # relative roll, pitch and height are near zero, and informative at about 0.01 rad and 0.3 m.
+    loop_sigmas: Sigmas = _six([0.01, 0.01, 0.005, 0.1, 0.1, 0.3])
+    loop_huber_k: float = Field(1.345, gt=0)
+    peer_sigmas: Sigmas = _six([0.005] * 3 + [0.05] * 3)
+    relinearize_threshold: float = Field(0.01, gt=0, description="iSAM2: relinearise a variable past this delta")
+
+
+def isam2_params(params: GraphParams) -> gtsam.ISAM2Params:
+    """iSAM2 relinearising every step past a small threshold: a window of 10 keyframes is cheap enough."""
+    p = gtsam.ISAM2Params()
+    p.setRelinearizeThreshold(params.relinearize_threshold)
+    p.relinearizeSkip = 1
+    return p
+
+
+def diagonal(sigmas) -> gtsam.noiseModel.Diagonal:
+    return gtsam.noiseModel.Diagonal.Sigmas(np.asarray(sigmas, float))
+
+
+def X(k: int) -> int:
+    return gtsam.symbol("x", k)
+
+
+def T(k: int) -> int:
+    return gtsam.symbol("t", k)
+
+
+class PoseGraphBackend(ABC):
+    """One robot's pose graph; ``step_ms`` holds the time of every optimisation step (ms)."""
+
+    def __init__(self, params: GraphParams):
+        self.params = params
+        self.PRIOR, self.ODOM, self.PEER = (diagonal(s) for s in (params.prior_sigmas, params.odom_sigmas,
+                                                                  params.peer_sigmas))
+        self.LOOP = gtsam.noiseModel.Robust.Create(gtsam.noiseModel.mEstimator.Huber.Create(params.loop_huber_k),
+                                                   diagonal(params.loop_sigmas))
+        self.odom: dict[int, np.ndarray] = {}  # own odometry poses, for chaining
+        self.estimate: dict[int, np.ndarray] = {}  # latest estimate of every own keyframe ever added
+        self.peers: dict[str, int] = {}
+        self._frames: set[int] = set()  # keys of the peer frame transforms already in the graph
+        self._next = {"q": 0, "r": 0}
+        self._loop_factors: dict[object, list[int]] = {}
+        self.latest = -1
+        self.step_ms: list[float] = []
+        self.step_keyframes: list[int] = []  # own keyframes in the graph at each step
+        self.inputs: list[tuple] = []  # every call that changed the graph, in order (see dslam.backend.replay)
+
+    # -- what a back end decides ---------------------------------------------------------------------
+    @abstractmethod
+    def _solve(self, graph, values, stamps: dict[int, float], remove: list[int]) -> list[int]:
+        """Add factors and values, remove factors by index, optimise; return the new factors' indices."""
+
+    @abstractmethod
+    def _values(self) -> gtsam.Values:
+        """The current estimate of the variables in the graph."""
+
+    @abstractmethod
+    def _refresh(self, est: gtsam.Values) -> None:
+        """Copy own keyframe estimates from ``est`` into :attr:`estimate`."""
+
+    def _own_key(self, i: int, graph, values, stamps) -> int:
+        return X(i)
+
+    def _peer_key(self, peer: str, j: int | None) -> tuple[int, bool]:
+        """Key of peer keyframe j in our graph, and whether it is new."""
+        return self._fresh("q"), True
+
+    # -- helpers -------------------------------------------------------------------------------------
+    def _fresh(self, kind: str) -> int:
+        n = self._next[kind]
+        self._next[kind] += 1
+        return gtsam.symbol(kind, n)
+
+    def _step(self, graph, values, stamps, remove=()) -> list[int]:
+        t0 = time.perf_counter()
+        idx = self._solve(graph, values, stamps, list(remove))
+        self._refresh(self._values())
+        self.step_ms.append(1000 * (time.perf_counter() - t0))
+        self.step_keyframes.append(len(self.odom))
+        return idx
+
+    # -- inputs --------------------------------------------------------------------------------------
+    def add_keyframe(self, k: int, T_odom_kf: np.ndarray) -> None:
+        """Own keyframe ``k`` (consecutive ids) with its odometry pose ``T_odom_kf``."""
+        self.inputs.append(("keyframe", k, T_odom_kf))
+        graph, values = gtsam.NonlinearFactorGraph(), gtsam.Values()
+        if not self.odom:
+            graph.add(gtsam.PriorFactorPose3(X(k), gtsam.Pose3(T_odom_kf), self.PRIOR))
+            guess = T_odom_kf
+        else:
+            prev = k - 1
+            delta = inv(self.odom[prev]) @ T_odom_kf
+            graph.add(gtsam.BetweenFactorPose3(X(prev), X(k), gtsam.Pose3(delta), self.ODOM))
+            guess = self.estimate[prev] @ delta
+        values.insert(X(k), gtsam.Pose3(guess))
+        self.odom[k], self.latest = T_odom_kf, k
+        self._step(graph, values, {X(k): float(k)})
+
+    def add_loop(self, peer: str, i: int, T_odom_peer_j: np.ndarray, T_own_peer: np.ndarray,
+                 j: int | None = None, loop_id: object = None) -> None:
+        """Loop between own keyframe ``i`` and peer keyframe ``j``, whose pose in the peer's odometry frame is
+        ``T_odom_peer_j``; ``T_own_peer`` is the peer keyframe's pose in keyframe i's frame. ``loop_id``
+        names the loop for :meth:`remove_loop`."""
+        self.inputs.append(("loop", peer, i, T_odom_peer_j, T_own_peer, j, loop_id))
+        graph, values, stamps = gtsam.NonlinearFactorGraph(), gtsam.Values(), {}
+        own_key = self._own_key(i, graph, values, stamps)
+        T_odom_own = self.estimate[i]
+        if peer not in self.peers:
+            self.peers[peer] = len(self.peers)
+        t_key = T(self.peers[peer])
+        if t_key in self._frames:
+            T_own_frame_peer_frame = self._values().atPose3(t_key).matrix()
+        else:  # first loop with this peer: initialise the frame transform from it
+            T_own_frame_peer_frame = T_odom_own @ T_own_peer @ inv(T_odom_peer_j)
+            values.insert(t_key, gtsam.Pose3(T_own_frame_peer_frame))
+            self._frames.add(t_key)
+        q_key, new = self._peer_key(peer, j)
+        if new:
+            values.insert(q_key, gtsam.Pose3(T_own_frame_peer_frame @ T_odom_peer_j))
+            graph.add(gtsam.BetweenFactorPose3(t_key, q_key, gtsam.Pose3(T_odom_peer_j), self.PEER))
+        stamps[q_key] = stamps[t_key] = float(self.latest)
+        first_loop_factor = graph.size()
+        graph.add(gtsam.BetweenFactorPose3(own_key, q_key, gtsam.Pose3(T_own_peer), self.LOOP))
+        idx = self._step(graph, values, stamps)
+        if loop_id is not None:
+            self._loop_factors[loop_id] = idx[first_loop_factor:]
+
+    def remove_loop(self, loop_id: object) -> bool:
+        """Take a loop's factor out of the graph (PCM dropped it). False if it is no longer removable."""
+        self.inputs.append(("remove", loop_id))
+        idx = self._loop_factors.pop(loop_id, None)
+        if not idx or not self._removable(idx):
+            log.info("loop %s cannot be removed (unknown or already marginalised)", loop_id)
+            return False
+        self._step(gtsam.NonlinearFactorGraph(), gtsam.Values(), {}, remove=idx)
+        return True
+
+    def _removable(self, idx: list[int]) -> bool:
+        return True
+
+    # -- outputs -------------------------------------------------------------------------------------
+    def frame_transform(self, peer: str) -> np.ndarray | None:
+        """``T_own_peer`` frames: the peer's odometry frame in ours, or None before any loop with it."""
+        if peer not in self.peers:
+            return None
+        key = T(self.peers[peer])
+        return self._values().atPose3(key).matrix() if key in self._frames else None
+
+    def trajectory(self) -> dict[int, np.ndarray]:
+        """Latest estimate of every own keyframe."""
+        return dict(self.estimate)

@@ -1,0 +1,106 @@
+"""Figure 4 of Han et al. 2024: back-end time per optimisation step against keyframe index, for the sliding
+window and the global baselines, on one run's real inputs; plus each back end's joint-frame ATE.
+
+    python experiments/backend_timing.py --config configs/kitti08_2robots.yaml
+
+The robots run once (sliding window); every robot's back-end inputs (keyframes, PCM-accepted loops,
+removals) are then replayed, in order, into a fresh sliding window, a global iSAM2 and a global batch
+Levenberg-Marquardt, so all three solve exactly the same problem step for step. Writes
+``backend_timing.md`` and ``backend_timing.png`` into ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+from dslam.backend import GlobalGraph, SlidingWindow, Solver  # noqa: E402
+from dslam.backend.replay import replay  # noqa: E402
+from dslam.cli.progress import RichProgress  # noqa: E402
+from dslam.config import load_config  # noqa: E402
+from dslam.eval.joint import joint_ate  # noqa: E402
+from dslam.pipeline import Pipeline  # noqa: E402
+
+
+def back_ends(cfg):
+    b = cfg.backend
+    return {
+        "sliding window (iSAM2, 10 kf)": lambda: SlidingWindow(b.sliding_window),
+        "global iSAM2": lambda: GlobalGraph(b.global_graph.model_copy(update={"solver": Solver.ISAM2})),
+        "global LM (batch)": lambda: GlobalGraph(b.global_graph.model_copy(update={"solver": Solver.LM})),
+    }
+
+
+def run(config: Path, overrides: list[str], out: Path) -> dict:
+    cfg = load_config(config, overrides + ["backend.kind=sliding_window"])
+    pipe = Pipeline(cfg, out / "run_backend_timing", RichProgress())
+    pipe.run()
+    team, results = pipe.team, {}
+    recorded = {r.name: r.backend for r in team.robots}
+    for label, make in back_ends(cfg).items():
+        for robot in team.robots:
+            robot.backend = replay(recorded[robot.name].inputs, make())
+        joint = joint_ate(team).get("backend", {})
+        results[label] = {r.name: {"ms": np.array(r.backend.step_ms), "kf": np.array(r.backend.step_keyframes),
+                                   "ate_joint": joint.get(r.name)} for r in team.robots}
+    for robot in team.robots:
+        robot.backend = recorded[robot.name]
+    return results
+
+
+def table(results: dict, command: str) -> str:
+    rows = ["| back end | robot | steps | mean [ms] | median [ms] | p99 [ms] | last 10 % of steps, mean [ms] | "
+            "total [s] | ATE joint [m] |", "|---|---|---|---|---|---|---|---|---|"]
+    for label, robots in results.items():
+        for name, r in robots.items():
+            ms = r["ms"]
+            tail = ms[int(0.9 * len(ms)):]
+            ate = "n/a" if r["ate_joint"] is None else f"{r['ate_joint']:.3f}"
+            rows.append(f"| {label} | {name} | {len(ms)} | {ms.mean():.2f} | {np.median(ms):.2f} | "
+                        f"{np.percentile(ms, 99):.2f} | {tail.mean():.2f} | {ms.sum() / 1000:.2f} | {ate} |")
+    return (f"# Back-end step time (Figure 4 of Han et al. 2024)\n\n`{command}`\n\n" + "\n".join(rows) +
+            "\n\nOne step is one keyframe or one loop added (or removed); times include reading the estimate "
+            "back. Same inputs for every back end (replayed from the run).\n\n![](backend_timing.png)\n")
+
+
+def plot(results: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(next(iter(results.values())))
+    fig, axes = plt.subplots(1, len(names), figsize=(6 * len(names), 4), squeeze=False)
+    for ax, name in zip(axes[0], names):
+        for label, robots in results.items():
+            ax.plot(robots[name]["kf"], robots[name]["ms"], ".", ms=2, label=label)
+        ax.set(title=name, xlabel="own keyframes in the graph", ylabel="step time [ms]", yscale="log")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, markerscale=4)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", type=Path, default=Path("configs/kitti08_2robots.yaml"))
+    ap.add_argument("--set", dest="overrides", action="append", default=[], help="dotted.key=value")
+    ap.add_argument("--out", type=Path, default=Path("experiments/results"))
+    a = ap.parse_args()
+    a.out.mkdir(parents=True, exist_ok=True)
+    results = run(a.config, a.overrides, a.out)
+    command = "python experiments/backend_timing.py --config " + str(a.config) + "".join(
+        f" --set {o}" for o in a.overrides)
+    (a.out / "backend_timing.md").write_text(table(results, command))
+    plot(results, a.out / "backend_timing.png")
+    print((a.out / "backend_timing.md").read_text())
+
+
+if __name__ == "__main__":
+    main()
