@@ -18,12 +18,12 @@ from dslam import __version__
 from dslam.config import DslamConfig, write_config
 from dslam.datasets import build_dataset
 from dslam.datasets.split import RobotRange, RobotView, split
-from dslam.eval.loops import evaluate_loops
-from dslam.eval.place import pcm_outlier_test, recall_offline
-from dslam.eval.metrics import evaluate_trajectory
-from dslam.eval.joint import joint_ate, shared_frame_tracks
-from dslam.eval.plots import plot_shared, plot_step_times, plot_trajectories
 from dslam.eval.bandwidth import bandwidth_summary, bandwidth_table, write_message_log
+from dslam.eval.joint import joint_ate, shared_frame_tracks
+from dslam.eval.loops import evaluate_loops
+from dslam.eval.metrics import evaluate_trajectory
+from dslam.eval.place import pcm_outlier_test, recall_offline
+from dslam.eval.plots import plot_shared, plot_step_times, plot_trajectories
 from dslam.eval.summary import robots_table, team_table, write_summary
 from dslam.eval.trajectory_io import write_trajectory
 from dslam.progress import NullProgress, Progress

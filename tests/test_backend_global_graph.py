@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from dslam.backend import BackendKind, GlobalGraph, GlobalParams, SlidingWindow, SlidingWindowParams, Solver
-from dslam.config.schema import BackendConfig
 from dslam.backend.factory import make_backend
+from dslam.config.schema import BackendConfig
 from dslam.geometry import inv, make_T, rot_z
 from tests.helpers import drifting, two_robot_graph
 

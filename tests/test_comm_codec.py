@@ -8,8 +8,16 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from dslam.comm import codec
-from dslam.comm.codec import (ChecksumMismatch, DecodeError, LimitExceeded, MalformedMessage, TruncatedMessage,
-                              UnsupportedVersion, decode, encode)
+from dslam.comm.codec import (
+    ChecksumMismatch,
+    DecodeError,
+    LimitExceeded,
+    MalformedMessage,
+    TruncatedMessage,
+    UnsupportedVersion,
+    decode,
+    encode,
+)
 from dslam.comm.messages import Cloud3D, GnssFix, Header, Submap2D, Submap25D, occupancy_from_heights
 from dslam.geometry import make_T, rot_z
 

@@ -1,6 +1,16 @@
 import numpy as np
 
-from dslam.geometry import inv, is_rigid, make_T, path_length, relative_errors, rot_z, se2_to_T, transform_points, yaw_of
+from dslam.geometry import (
+    inv,
+    is_rigid,
+    make_T,
+    path_length,
+    relative_errors,
+    rot_z,
+    se2_to_T,
+    transform_points,
+    yaw_of,
+)
 
 
 def test_inverse_composes_to_identity():

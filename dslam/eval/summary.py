@@ -65,9 +65,9 @@ def team_table(summary: dict) -> str:
             f"{_fmt(st.get('mean'), 2)} | {_fmt(st.get('p99'), 2)} | {_fmt(sent)} | {_fmt(t.get('compute_s'), 1)} | "
             f"{_fmt(t.get('vs_odometry'), 2)} | {_fmt(t.get('real_time_factor'), 2)} |"
         )
-    wall = summary.get("timing", {}).get("wall_s")
+    wall = summary.get("timing", {}).get("team_s")
     rows.append(f"\nLoops over the team: {_fmt(loops.get('candidates'))} found, {_fmt(loops.get('accepted'))} "
-                f"accepted, {_fmt(loops.get('false_positive'))} false. Wall time of the run: {_fmt(wall, 1)} s "
-                "(scan simulation included; compute excludes it). 'x odometry' is compute over KISS-ICP's own "
+                f"accepted, {_fmt(loops.get('false_positive'))} false. Wall time of the robots: {_fmt(wall, 1)} s "
+                "(all robots in one process, scan simulation included; compute excludes it). 'x odometry' is compute over KISS-ICP's own "
                 "time on the same scans in this run; 'x real time' is data duration over compute.")
     return "\n".join(rows)

@@ -33,6 +33,7 @@ class Keyframe:
     T_odom_lidar: np.ndarray  # 4x4, odometry frame of the robot
     cloud: np.ndarray  # (N, 3) float64 in the keyframe's LiDAR frame, voxel-downsampled
     labels: np.ndarray | None = field(default=None, repr=False)  # per point, when the data has them
+    dynamic: np.ndarray | None = field(default=None, repr=False)  # per point, once the motion filter decided
 
 
 def voxel_downsample(points: np.ndarray, voxel_m: float, labels: np.ndarray | None = None):

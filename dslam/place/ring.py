@@ -21,8 +21,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
 import scipy.fft
+from pydantic import BaseModel, ConfigDict, Field
 from scipy.ndimage import affine_transform
 
 from dslam.maps.heightgrid import HeightGrid

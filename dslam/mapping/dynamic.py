@@ -1,0 +1,102 @@
+"""Dynamic point removal, frame to frame (eq. 4 of Han et al. 2024).
+
+The paper transforms the previous scan into the current one, P'_{t-1} = T^t_{t-1} P_{t-1}, and calls the
+points whose disparity says they moved dynamic. dslam tests each keyframe's points against the scans
+around it in time: keyframe point p is *seen through* by scan s when s's beams passed p's place (in s's
+frame, T_s_kf p) and returned from farther (:class:`~dslam.mapping.rangeimage.RangeImage`). A car that
+drove by leaves points in space that the scans before and after it saw empty.
+
+Two guards keep static surfaces: (1) a surface newly visible, hidden from scan s by something nearer or
+outside its view, gives s no evidence at all, since unknown and nearer returns veto; (2) points near the
+ground (within ``min_height_m`` above the keyframe's local ground) are never called dynamic, since at
+grazing angles neighbouring beams of the ground legitimately return from much farther.
+
+Scans within ``window_frames`` before and after the keyframe are used, one every ``stride_frames``; a
+consecutive scan (the paper's choice) moves a car by about 1 m at 10 Hz, comparable to the margins, so
+a window of about a second gives clearer evidence. A keyframe is decided once the scans after it have
+arrived (``window_frames`` later), or at :meth:`MotionFilter.finish`.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from dslam.geometry import inv, transform_points
+from dslam.maps.heightgrid import HeightGrid
+from dslam.mapping.rangeimage import RangeImage, RangeImageParams
+
+
+class MotionFilterParams(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    enabled: bool = True
+    window_frames: int = Field(9, ge=1)
+    stride_frames: int = Field(3, ge=1)
+    min_gap_frames: int = Field(2, ge=1, description="scans this close to the keyframe's own are skipped")
+    min_votes: int = Field(1, ge=1, description="scans that must see a point's place free")
+    min_height_m: float = Field(0.3, ge=0)
+    range_image: RangeImageParams = RangeImageParams()
+
+
+@dataclass
+class _Scan:
+    index: int
+    T_odom_lidar: np.ndarray
+    image: RangeImage
+
+
+@dataclass
+class _Pending:
+    kf: object  # a Keyframe
+    above_ground: np.ndarray  # (N,) bool: may be called dynamic
+
+
+def height_above_ground(grid: HeightGrid, points: np.ndarray) -> np.ndarray:
+    """(N,) height of each point (keyframe frame) over the grid's local ground; +inf outside the grid."""
+    ix, iy, inside = grid.cell_of(points[:, :2])
+    out = np.full(len(points), np.inf)
+    out[inside] = points[inside, 2] - grid.ground[iy[inside], ix[inside]]
+    return out
+
+
+class MotionFilter:
+    """Feed every scan (:meth:`add_scan`) and every keyframe (:meth:`add_keyframe`); decided keyframes
+    get ``kf.dynamic`` (N,) bool and are returned by the call that decides them."""
+
+    def __init__(self, params: MotionFilterParams = MotionFilterParams()):
+        self.p = params
+        self._scans: deque[_Scan] = deque()
+        self._pending: list[_Pending] = []
+
+    def add_scan(self, index: int, T_odom_lidar: np.ndarray, points: np.ndarray) -> list:
+        if index % self.p.stride_frames == 0 and len(points):
+            self._scans.append(_Scan(index, T_odom_lidar, RangeImage(points, self.p.range_image)))
+        while self._scans and self._scans[0].index < index - 2 * self.p.window_frames:
+            self._scans.popleft()
+        ready = [q for q in self._pending if q.kf.frame_index + self.p.window_frames <= index]
+        return [self._decide(q) for q in ready]
+
+    def add_keyframe(self, kf, grid: HeightGrid) -> None:
+        above = height_above_ground(grid, kf.cloud) > self.p.min_height_m if grid.ground is not None else \
+            np.ones(len(kf.cloud), bool)
+        self._pending.append(_Pending(kf, above))
+
+    def finish(self) -> list:
+        """Decide the keyframes still waiting for later scans (end of the data)."""
+        return [self._decide(q) for q in list(self._pending)]
+
+    def _decide(self, q: _Pending):
+        self._pending.remove(q)
+        kf = q.kf
+        votes = np.zeros(len(kf.cloud), np.int32)
+        for s in self._scans:
+            gap = abs(s.index - kf.frame_index)
+            if gap < self.p.min_gap_frames or gap > self.p.window_frames:
+                continue
+            local = transform_points(inv(s.T_odom_lidar) @ kf.T_odom_lidar, kf.cloud)
+            votes += s.image.seen_through(local)
+        kf.dynamic = (votes >= self.p.min_votes) & q.above_ground
+        return kf

@@ -1,0 +1,113 @@
+"""One robot's mapping: its motion filter, global point map and global height map, kept in the shared
+frame with the back end's current poses.
+
+Own keyframes enter when the motion filter has decided them (a second or so after they are taken), with
+their dynamic points flagged; peers' 2.5D submaps enter when they arrive, late ones included, as height
+grids and (optionally) as cell columns. :meth:`RobotMap.refresh` moves every anchor to the robot's current
+estimate and applies the multi-robot rule; it is what a planner would call before reading the map.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from dslam.maps.heightgrid import HeightGrid
+from dslam.mapping.dynamic import MotionFilter, MotionFilterParams, height_above_ground
+from dslam.mapping.global_map import GlobalMap, GlobalMapParams
+from dslam.mapping.height_map import GlobalHeightMap, HeightRaster, cleared_by_others
+
+log = logging.getLogger(__name__)
+
+MOTION, CROSS_ROBOT = "motion", "cross_robot"
+
+
+class MappingConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    enabled: bool = True
+    points: GlobalMapParams = GlobalMapParams()
+    motion_filter: MotionFilterParams = MotionFilterParams()
+    cross_robot: bool = Field(True, description="eq. 5: clear points where another robot saw free space")
+    height_cell_m: float = Field(1.0, gt=0)
+    sensor_height_m: float = Field(1.73, gt=0, description="ground below a peer keyframe's origin, for columns")
+
+
+def grid_columns(grid: HeightGrid, step_m: float, sensor_height_m: float, min_height_m: float = 0.3) -> np.ndarray:
+    """Points of a received 2.5D grid (keyframe frame): one column per obstacle cell, from the assumed
+    ground (``sensor_height_m`` below the origin) up to the cell's height, every ``step_m``."""
+    h = np.nan_to_num(grid.heights, nan=0.0)
+    mask = h >= min_height_m
+    centres, tops = grid.centres()[mask], h[mask]
+    levels = np.arange(step_m, max(float(tops.max(initial=0.0)), step_m) + 1e-9, step_m)
+    cols = [np.c_[centres[tops >= z], np.full((tops >= z).sum(), z - sensor_height_m)] for z in levels]
+    cols.append(np.c_[centres, tops - sensor_height_m])
+    return np.vstack(cols)
+
+
+class RobotMap:
+    def __init__(self, name: str, cfg: MappingConfig):
+        self.name, self.cfg = name, cfg
+        self.motion = MotionFilter(cfg.motion_filter)
+        self.points = GlobalMap(cfg.points)
+        self.heights = GlobalHeightMap(cfg.height_cell_m)
+        self._may_clear: dict[int, np.ndarray] = {}
+        self._grids: dict[int, HeightGrid] = {}
+        self._peer_poses: dict[tuple[str, int], np.ndarray] = {}  # peer keyframe poses, peer odometry frame
+        self.raster: HeightRaster | None = None
+
+    # -- inputs --------------------------------------------------------------------------------------
+    def on_scan(self, index: int, T_odom_lidar: np.ndarray, points: np.ndarray) -> None:
+        if self.cfg.motion_filter.enabled:
+            for kf in self.motion.add_scan(index, T_odom_lidar, points):
+                self._add_own(kf)
+
+    def on_keyframe(self, kf, grid: HeightGrid) -> None:
+        self.heights.add((self.name, kf.id), grid)
+        self._grids[kf.id] = grid
+        if self.cfg.motion_filter.enabled:
+            self.motion.add_keyframe(kf, grid)
+        else:
+            self._add_own(kf)
+
+    def on_peer_submap(self, peer: str, kf_id: int, grid: HeightGrid, T_odom_peer: np.ndarray) -> None:
+        """A peer's submap, whenever it arrives (after an outage too): it joins both maps."""
+        self.heights.add((peer, kf_id), grid)
+        self._peer_poses[(peer, kf_id)] = T_odom_peer
+        if self.cfg.points.peer_columns:
+            self.points.add((peer, kf_id), grid_columns(grid, self.cfg.points.column_step_m, self.cfg.sensor_height_m))
+
+    def _add_own(self, kf) -> None:
+        a = self.points.add((self.name, kf.id), kf.cloud, None, kf.labels)
+        in_range = np.linalg.norm(kf.cloud, axis=1) <= self.cfg.points.max_range_m
+        grid = self._grids[kf.id]
+        above = height_above_ground(grid, kf.cloud[in_range]) > self.cfg.motion_filter.min_height_m \
+            if grid.ground is not None else np.ones(len(a.points), bool)
+        self._may_clear[kf.id] = above
+        if kf.dynamic is not None:
+            self.points.flag((self.name, kf.id), MOTION, kf.dynamic[in_range])
+
+    def finish(self) -> None:
+        """End of the data: decide the keyframes still waiting for later scans."""
+        for kf in self.motion.finish():
+            self._add_own(kf)
+
+    # -- the map in the shared frame -----------------------------------------------------------------
+    def refresh(self, T_shared_own: np.ndarray | None, own: dict[int, np.ndarray], frames: dict[str, np.ndarray]) -> None:
+        """Place every anchor with the current estimate: ``T_shared_own`` (this robot's odometry frame in
+        the shared frame; None before any loop with the reference: the map stays in the own frame),
+        ``own`` keyframe poses ``T_odom_kf``, ``frames[peer]`` = ``T_own_peer`` frames."""
+        T_so = np.eye(4) if T_shared_own is None else T_shared_own
+        poses = {(self.name, k): T_so @ T for k, T in own.items()}
+        for (peer, j), P in self._peer_poses.items():
+            if frames.get(peer) is not None:
+                poses[(peer, j)] = T_so @ frames[peer] @ P
+        self.points.set_poses(poses)
+        self.heights.set_poses(poses)
+        self.raster = self.heights.raster()
+        if self.cfg.cross_robot and self.raster is not None:
+            for (robot, k), a in self.points.placed():
+                if robot == self.name and k in self._may_clear:
+                    self.points.flag((robot, k), CROSS_ROBOT, cleared_by_others(self.raster, robot, a.world,
+                                                                               self._may_clear[k]))
