@@ -21,6 +21,7 @@ from dslam.datasets.split import RobotRange, RobotView, split
 from dslam.eval.bandwidth import bandwidth_summary, bandwidth_table, write_message_log
 from dslam.eval.joint import joint_ate, shared_frame_tracks
 from dslam.eval.loops import evaluate_loops
+from dslam.eval.map_summary import map_summary, write_map_exports
 from dslam.eval.metrics import evaluate_trajectory
 from dslam.eval.place import pcm_outlier_test, recall_offline
 from dslam.eval.plots import plot_shared, plot_step_times, plot_trajectories
@@ -133,6 +134,8 @@ class Pipeline:
                 self.summary["robots"][name]["ate_joint_rmse_m"] = v
                 self.summary["robots"][name]["odometry_ate_joint_rmse_m"] = joint["odometry"][name]
             self.summary["timing"]["backend_step_ms"] = backend_timing(self.team, self.cfg.backend.kind.value)
+        if self.cfg.mapping.enabled:
+            self.summary["map"] = map_summary(self.team, getattr(self.dataset, "world", None))
         if self.cfg.loops.enabled and all(v.gt_poses is not None for v in self.views):
             loops = evaluate_loops(self.team)
             loops["recall_at_1_offline"] = recall_offline(self.team, base=self.cfg.loops)
@@ -163,3 +166,5 @@ class Pipeline:
             f"# {self.cfg.name}\n\n{robots_table(self.summary)}\n\n{team_table(self.summary)}\n\n"
             f"{bandwidth_table(self.summary)}\n")
         write_message_log(self.out / "messages.csv", self.team.bus.stats.records)
+        if self.cfg.mapping.enabled:
+            write_map_exports(self.out, self.team)

@@ -22,6 +22,7 @@ from dslam.frontend.keyframes import KeyframeSelector
 from dslam.frontend.odometry import Odometry
 from dslam.frontend.submaps import height_grid, submap_messages
 from dslam.loops.detector import LoopDetector
+from dslam.mapping.robot_map import make_map
 from dslam.maps.heightgrid import HeightGrid
 
 log = logging.getLogger(__name__)
@@ -43,6 +44,7 @@ class Robot:
         self._fed_loops: set[tuple[str, int, int]] = set()
         self.loops_removed = 0
         self.reference = cfg.backend.reference or cfg.robots[0].name
+        self.map = make_map(name, cfg.mapping)
         for v in cfg.comm.send:
             bus.subscribe(name, TOPIC[v.kind], self.on_message)
 
@@ -59,15 +61,24 @@ class Robot:
         self.stages_s["odometry"] += t1 - t0
         # Without deskewing the raw scan is the registered one and keeps its per-point labels.
         points, labels = (deskewed, None) if self.cfg.odometry.data.deskew else (frame.points, frame.labels)
-        nested = self.stages_s["loops"] + self.stages_s["encode"]  # timed inside _publish, counted apart
+        nested = self._nested()  # stages timed inside _publish, counted apart
         kf = self.selector.offer(frame.index, frame.t, pose, points, labels)
         if kf is not None:
             self._publish(kf)
-        nested = self.stages_s["loops"] + self.stages_s["encode"] - nested
-        self.stages_s["keyframes_submaps"] += time.perf_counter() - t1 - nested
+        nested = self._nested() - nested
+        t2 = time.perf_counter()
+        self.stages_s["keyframes_submaps"] += t2 - t1 - nested
+        self.map.on_scan(frame.index, pose, points)
+        self.stages_s["mapping"] += time.perf_counter() - t2
+
+    def _nested(self) -> float:
+        return sum(self.stages_s[k] for k in ("loops", "encode", "mapping", "backend"))
 
     def _publish(self, kf) -> None:
         grid, stacked = height_grid(self.keyframes, self.cfg.grid)
+        t0 = time.perf_counter()
+        self.map.on_keyframe(kf, grid)
+        self.stages_s["mapping"] += time.perf_counter() - t0
         if self.backend is not None:
             t0 = time.perf_counter()
             self.backend.add_keyframe(kf.id, kf.T_odom_lidar)
@@ -100,12 +111,16 @@ class Robot:
             log.warning("%s: dropped a message from %s claiming to be %s", self.name, sender, msg.header.robot)
             return
         self.peer_submaps[sender][msg.header.keyframe_id] = msg
-        if self.loops is not None and isinstance(msg, (Submap25D, Submap2D)):
-            t0 = time.perf_counter()
+        if isinstance(msg, (Submap25D, Submap2D)):
             if isinstance(msg, Submap25D):
                 grid = HeightGrid(msg.heights, msg.free, msg.cell_m)
             else:
                 grid = HeightGrid(*heights_from_occupancy(msg.occupancy), msg.cell_m)
+            t0 = time.perf_counter()
+            self.map.on_peer_submap(sender, msg.header.keyframe_id, grid, msg.header.T_odom_lidar)
+            self.stages_s["mapping"] += time.perf_counter() - t0
+        if self.loops is not None and isinstance(msg, (Submap25D, Submap2D)):
+            t0 = time.perf_counter()
             self.loops.add_peer(sender, msg.header.keyframe_id, grid, msg.header.T_odom_lidar)
             self.stages_s["loops"] += time.perf_counter() - t0
             self._feed_backend()
@@ -127,6 +142,20 @@ class Robot:
                 self._fed_loops.add(key)
                 self.backend.add_loop(key[0], loop.i, loop.T_odom_peer, loop.T_own_peer, j=loop.j, loop_id=key)
         self.stages_s["backend"] += time.perf_counter() - t0
+
+    def finish(self) -> None:
+        """End of the robot's data: decide what waits for later scans and place the map with the final
+        estimate."""
+        t0 = time.perf_counter()
+        self.map.finish()
+        self.refresh_map()
+        self.stages_s["mapping"] += time.perf_counter() - t0
+
+    def refresh_map(self) -> None:
+        """Move the global map to the current estimate (shared frame once a loop reaches the reference)."""
+        own = self.backend.trajectory() if self.backend is not None else {k.id: k.T_odom_lidar for k in self.keyframes}
+        frames = {p: self.backend.frame_transform(p) for p in self.backend.peers} if self.backend is not None else {}
+        self.map.refresh(self.T_reference_own(), own, frames)
 
     # -- results -------------------------------------------------------------------------------------
     @property

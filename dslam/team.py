@@ -36,3 +36,5 @@ class Team:
         flush = getattr(self.bus, "flush", None)
         if flush is not None:
             flush()
+        for robot in self.robots:
+            robot.finish()

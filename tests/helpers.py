@@ -103,3 +103,41 @@ def drifting(poses, yaw_per_step=0.002):
     for a, b in zip(poses[:-1], poses[1:]):
         out.append(out[-1] @ (inv(a) @ b) @ make_T(rot_z(yaw_per_step)))
     return out
+
+
+# -- scanned synthetic scenes ------------------------------------------------------------------------
+def box_mesh(centre, size):
+    """open3d triangle mesh of an axis-aligned box (centre (3,), size (3,), metres)."""
+    import open3d as o3d
+
+    m = o3d.geometry.TriangleMesh.create_box(*size)
+    m.translate(np.asarray(centre, float) - np.asarray(size, float) / 2)
+    return m
+
+
+def scan_meshes(static: list, dynamic: list, T_world_sensor: np.ndarray, beams: int = 64, azimuths: int = 900,
+                fov=(-24.8, 2.0), max_range: float = 80.0):
+    """Ray-cast a spinning LiDAR at ``T_world_sensor`` into open3d meshes: points (N, 3, sensor frame)
+    and labels (1 where the hit is on a ``dynamic`` mesh)."""
+    import open3d as o3d
+
+    scene = o3d.t.geometry.RaycastingScene()
+    ids = [scene.add_triangles(o3d.t.geometry.TriangleMesh.from_legacy(m)) for m in static]
+    dyn = {scene.add_triangles(o3d.t.geometry.TriangleMesh.from_legacy(m)) for m in dynamic}
+    el = np.radians(np.linspace(fov[0], fov[1], beams))
+    az = np.radians(np.arange(azimuths) * 360.0 / azimuths)
+    E, A = np.meshgrid(el, az, indexing="ij")
+    d_local = np.c_[(np.cos(E) * np.cos(A)).ravel(), (np.cos(E) * np.sin(A)).ravel(), np.sin(E).ravel()]
+    d = d_local @ T_world_sensor[:3, :3].T
+    o = np.broadcast_to(T_world_sensor[:3, 3], d.shape)
+    hit = scene.cast_rays(o3d.core.Tensor(np.c_[o, d].astype(np.float32)))
+    t, gid = hit["t_hit"].numpy(), hit["geometry_ids"].numpy()
+    ok = np.isfinite(t) & (t < max_range)
+    del ids
+    return d_local[ok] * t[ok, None], np.isin(gid[ok], list(dyn)).astype(np.uint8)
+
+
+def street_scene():
+    """Ground (z = -1.73 below the sensor's start), a wall along the street, a pole."""
+    return [box_mesh((0, 0, -1.83), (200, 200, 0.2)), box_mesh((0, 12, 2.0), (120, 0.5, 8.0)),
+            box_mesh((10, -6, 0.0), (0.3, 0.3, 3.5))]

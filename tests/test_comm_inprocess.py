@@ -57,3 +57,18 @@ def test_same_seed_same_losses_and_bytes_only():
         bus.publish("a", "t", {"not": "bytes"}, 0.0)
     with pytest.raises(ValueError):
         LinkParams(outages=[(3.0, 2.0)])
+
+
+def test_a_queued_outage_delivers_late_in_order():
+    from dslam.comm.inprocess import OutageMode
+
+    bus = InProcessBus(BusConfig(default=LinkParams(outages=[(5.0, 10.0)], outage_mode=OutageMode.QUEUE)))
+    got = []
+    bus.subscribe("b", "t", lambda s, p, t: got.append((p, t)))
+    for k in range(15):
+        bus.publish("a", "t", bytes([k]), float(k))
+        bus.step(float(k))
+    assert [p[0] for p, _ in got] == list(range(15))  # nothing lost, in order
+    assert [t for p, t in got if 5 <= p[0] <= 9] == [10.0] * 5  # held until the link was back
+    assert [t for p, t in got if p[0] < 5] == [0.0, 1.0, 2.0, 3.0, 4.0]
+    assert bus.stats.by_status() == {"delivered": 15}

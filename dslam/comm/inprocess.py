@@ -1,7 +1,9 @@
 """A deterministic in-process bus driven by the dataset clock, with simulated links.
 
 Each directed link (sender -> receiver) has a bandwidth (bit/s; messages queue behind each other), a
-latency (s), a random drop probability and outage windows ``[t0, t1)`` in which everything sent is lost.
+latency (s), a random drop probability and outage windows ``[t0, t1)``. What is sent during an outage is
+lost (``outage_mode: drop``), or held by the sender and delivered when the link is back
+(``outage_mode: queue``, a store-and-forward link: the late submaps of the paper's re-established links).
 Random drops come from one generator seeded from the config, so a run is reproducible.
 """
 
@@ -9,6 +11,7 @@ from __future__ import annotations
 
 import heapq
 import logging
+from enum import Enum
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
@@ -18,8 +21,14 @@ from dslam.comm.bus import Bus, BusStats, Callback, Record, Status
 log = logging.getLogger(__name__)
 
 
+class OutageMode(str, Enum):
+    DROP = "drop"
+    QUEUE = "queue"
+
+
 class LinkParams(BaseModel):
     model_config = ConfigDict(extra="forbid")
+    outage_mode: OutageMode = OutageMode.DROP
     bandwidth_bps: float | None = Field(None, gt=0, description="None: unlimited")
     latency_s: float = Field(0.0, ge=0)
     drop_probability: float = Field(0.0, ge=0, le=1)
@@ -35,6 +44,12 @@ class LinkParams(BaseModel):
 
     def down(self, t: float) -> bool:
         return any(t0 <= t < t1 for t0, t1 in self.outages)
+
+    def back_up(self, t: float) -> float:
+        """When the link is up again after time t (t itself if it is up)."""
+        while self.down(t):
+            t = max(t1 for t0, t1 in self.outages if t0 <= t < t1)
+        return t
 
 
 class BusConfig(BaseModel):
@@ -77,13 +92,13 @@ class InProcessBus(Bus):
             self._seq += 1
             self._stats.records.append(rec)
             link = self.link(sender, receiver)
-            if link.down(t):
+            if link.down(t) and link.outage_mode is OutageMode.DROP:
                 rec.status = Status.OUTAGE
                 continue
             if link.drop_probability and self._rng.random() < link.drop_probability:
                 rec.status = Status.LOST
                 continue
-            start = max(t, self._busy_until.get((sender, receiver), t))
+            start = max(link.back_up(t), self._busy_until.get((sender, receiver), t))
             tx = 0.0 if link.bandwidth_bps is None else len(payload) * 8.0 / link.bandwidth_bps
             self._busy_until[(sender, receiver)] = start + tx
             heapq.heappush(self._queue, (start + tx + link.latency_s, rec.seq, cb, sender, payload, rec))

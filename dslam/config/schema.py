@@ -16,6 +16,7 @@ from dslam.comm.inprocess import BusConfig
 from dslam.comm.messages import Variant
 from dslam.frontend.keyframes import KeyframeParams
 from dslam.loops.detector import LoopParams
+from dslam.mapping.robot_map import MapConfig
 from dslam.maps.heightgrid import GridParams
 from dslam.sim.params import SensorParams, TrafficParams, WorldParams
 from dslam.sim.routes import RouteParams
@@ -149,6 +150,7 @@ class DslamConfig(Strict):
     comm: CommConfig = CommConfig()
     loops: LoopParams = LoopParams()
     backend: BackendConfig = BackendConfig()
+    mapping: MapConfig = MapConfig()
     eval: EvalConfig = EvalConfig()
 
     @model_validator(mode="after")

@@ -26,15 +26,15 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from dslam.geometry import inv, transform_points
-from dslam.maps.heightgrid import HeightGrid
 from dslam.mapping.rangeimage import RangeImage, RangeImageParams
+from dslam.maps.heightgrid import HeightGrid
 
 
 class MotionFilterParams(BaseModel):
     model_config = ConfigDict(extra="forbid")
     enabled: bool = True
-    window_frames: int = Field(9, ge=1)
-    stride_frames: int = Field(3, ge=1)
+    window_frames: int = Field(20, ge=1)
+    stride_frames: int = Field(2, ge=1)
     min_gap_frames: int = Field(2, ge=1, description="scans this close to the keyframe's own are skipped")
     min_votes: int = Field(1, ge=1, description="scans that must see a point's place free")
     min_height_m: float = Field(0.3, ge=0)

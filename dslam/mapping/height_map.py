@@ -7,9 +7,13 @@ current poses (planar: x, y and yaw of ``T_shared_kf``) into one raster of ``cel
 cell the highest obstacle seen and, per robot, whether that robot saw the cell free.
 
 Eq. 5: a point survives only if every robot that surveyed its place saw it occupied, A(p) = prod_i A_i(p).
-So a point recorded by one robot is cleared where another robot saw the place free. Cells next to an
-obstacle in the observing robot's own grid never count as seen free (a ray grazing a wall's cell proves
-little about the wall), and points near the ground are never cleared.
+So a point recorded by one robot is cleared where another robot saw the place free. Only cells the other
+robot *observed* empty count (ground returns and nothing above ``free_height_m``): a cell that a ray only
+crossed, at up to 2 m over the ground, says nothing of a low bush under the ray or a canopy over it, and
+the receiver can tell the two apart, since crossed-only cells carry no height. Cells next to an obstacle
+in the observing robot's own grid never count either (a wall's cell half seen), points near the ground
+are never cleared, nor points higher than ``clear_below_m`` (an empty road seen from a car says little
+about the tree crown over it).
 """
 
 from __future__ import annotations
@@ -60,7 +64,7 @@ class GlobalHeightMap:
         known = np.isfinite(grid.heights)
         occupied = known & (grid.heights >= self.obstacle_m)
         near_wall = binary_dilation(occupied, iterations=self.margin) if self.margin else occupied
-        usable = grid.free & ~near_wall
+        usable = grid.free & known & ~near_wall  # observed empty, not merely crossed by a ray
         keep = known | usable
         xy = grid.centres()[keep]
         self.anchors[key] = _GridAnchor(xy, np.where(known, grid.heights, np.nan)[keep], usable[keep], T_shared_kf)

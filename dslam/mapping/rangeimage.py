@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
-from scipy.ndimage import minimum_filter, minimum_filter1d, uniform_filter
+from scipy.ndimage import minimum_filter, uniform_filter
 
 
 class RangeImageParams(BaseModel):
@@ -21,7 +21,7 @@ class RangeImageParams(BaseModel):
     neighbourhood: int = Field(1, ge=0, description="pixels each side, rows and columns, that must agree")
     margin_m: float = Field(0.5, ge=0, description="a return must lie this much farther than the point ...")
     margin_per_m: float = Field(0.03, ge=0, description="... plus this much per metre of range")
-    max_range_m: float = Field(60.0, gt=0, description="farther points are not tested")
+    max_range_m: float = Field(100.0, gt=0, description="farther points are not tested")
     no_return_m: float = Field(100.0, gt=0, description="beams of a pixel block with no return reached this far")
     dropouts: int = Field(1, ge=0, description="missing returns tolerated in a pixel block (sensor dropouts)")
 
@@ -38,34 +38,47 @@ def _pixels(points: np.ndarray, p: RangeImageParams) -> tuple[np.ndarray, np.nda
 
 
 class RangeImage:
-    """Nearest return per pixel of a scan (sensor frame); ``+inf`` where the scan has no return."""
+    """Nearest return per pixel of a scan (sensor frame). Rows are the elevation bins where the scan has
+    returns (its beams), so the image suits any beam count; a point between beams uses the nearest beam
+    row, a point above or below every beam gets no evidence."""
 
     def __init__(self, points: np.ndarray, params: RangeImageParams = RangeImageParams()):
         self.p = params
-        i, j, r, self.rows, self.cols = _pixels(points, params)
-        ok = (i >= 0) & (i < self.rows) & (r > 0.5)
-        img = np.full(self.rows * self.cols, np.inf, np.float32)
+        i, j, r, rows, self.cols = _pixels(points, params)
+        ok = (i >= 0) & (i < rows) & (r > 0.5)
+        img = np.full(rows * self.cols, np.inf, np.float32)
         np.minimum.at(img, i[ok] * self.cols + j[ok], r[ok].astype(np.float32))
-        img = img.reshape(self.rows, self.cols)
+        img = img.reshape(rows, self.cols)
+        beams = np.flatnonzero(np.isfinite(img).any(axis=1))  # elevation bins that hold a beam
+        self.row_of = np.full(rows, -1)  # elevation bin -> beam row, -1 outside the beams
+        if len(beams):
+            bins = np.arange(rows)
+            nearest = np.abs(bins[:, None] - beams[None, :]).argmin(axis=1)
+            gap = np.diff(beams).max(initial=1)
+            self.row_of = np.where((bins >= beams[0] - gap) & (bins <= beams[-1] + gap), nearest, -1)
+        img = img[beams]
         # Around each pixel (a block of neighbourhood pixels each side, wrapping in azimuth): with at most
-        # `dropouts` pixels missing, the nearest return; in a block with no return at all on beam rows
-        # (sky, or nothing within range), the beams went far; in a block of mixed known and unknown
-        # pixels, no evidence (0, nearer than anything).
+        # `dropouts` pixels missing, the nearest return; in a block with no return at all (sky, or nothing
+        # within range), the beams went far; in a block of mixed known and unknown pixels, no evidence
+        # (0, nearer than anything).
         size = (2 * params.neighbourhood + 1,) * 2
         mode = ("nearest", "wrap")
+        if img.size == 0:
+            self.near = np.zeros((0, self.cols), np.float32)
+            return
         unknown = ~np.isfinite(img)
         missing = np.rint(uniform_filter(unknown.astype(np.float32), size=size, mode=mode) * size[0] * size[1])
-        nearest = minimum_filter(img, size=size, mode=mode)
-        beam_rows = minimum_filter1d((~unknown).any(axis=1).astype(np.uint8), size[0], mode="nearest") > 0
-        near = np.where(missing <= params.dropouts, nearest, 0.0)
-        far = (missing >= size[0] * size[1]) & beam_rows[:, None]
+        nearest_return = minimum_filter(img, size=size, mode=mode)
+        near = np.where(missing <= params.dropouts, nearest_return, 0.0)
+        far = missing >= size[0] * size[1]
         self.near = np.where(far, params.no_return_m, near).astype(np.float32)
 
     def seen_through(self, points: np.ndarray) -> np.ndarray:
         """(N,) bool: points (N, 3, this scan's sensor frame) whose place the scan saw free."""
-        i, j, r, _, _ = _pixels(points, self.p)
-        ok = (i >= 0) & (i < self.rows) & (r < self.p.max_range_m) & (r > 1.0)
+        i, j, r, rows, _ = _pixels(points, self.p)
+        ok = (i >= 0) & (i < rows) & (r < self.p.max_range_m) & (r > 1.0)
+        ok[ok] = self.row_of[i[ok]] >= 0
         out = np.zeros(len(points), bool)
-        near = self.near[i[ok], j[ok]]
+        near = self.near[self.row_of[i[ok]], j[ok]]
         out[ok] = near > r[ok] + self.p.margin_m + self.p.margin_per_m * r[ok]
         return out

@@ -14,22 +14,27 @@ import logging
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from dslam.maps.heightgrid import HeightGrid
 from dslam.mapping.dynamic import MotionFilter, MotionFilterParams, height_above_ground
 from dslam.mapping.global_map import GlobalMap, GlobalMapParams
 from dslam.mapping.height_map import GlobalHeightMap, HeightRaster, cleared_by_others
+from dslam.maps.heightgrid import HeightGrid
 
 log = logging.getLogger(__name__)
 
 MOTION, CROSS_ROBOT = "motion", "cross_robot"
 
 
-class MappingConfig(BaseModel):
+class MapConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
     enabled: bool = True
     points: GlobalMapParams = GlobalMapParams()
     motion_filter: MotionFilterParams = MotionFilterParams()
     cross_robot: bool = Field(True, description="eq. 5: clear points where another robot saw free space")
+    # Eq. 5 clears points between these heights above the local ground. The ground under a point is the
+    # lowest return within a few cells, so kerbs, verges and slopes put ground points up to half a metre
+    # "above" it (measured: the static points eq. 5 wrongly cleared sat at 0.31-0.52 m).
+    clear_above_m: float = Field(0.6, ge=0)
+    clear_below_m: float = Field(2.5, gt=0)
     height_cell_m: float = Field(1.0, gt=0)
     sensor_height_m: float = Field(1.73, gt=0, description="ground below a peer keyframe's origin, for columns")
 
@@ -47,7 +52,7 @@ def grid_columns(grid: HeightGrid, step_m: float, sensor_height_m: float, min_he
 
 
 class RobotMap:
-    def __init__(self, name: str, cfg: MappingConfig):
+    def __init__(self, name: str, cfg: MapConfig):
         self.name, self.cfg = name, cfg
         self.motion = MotionFilter(cfg.motion_filter)
         self.points = GlobalMap(cfg.points)
@@ -82,9 +87,11 @@ class RobotMap:
         a = self.points.add((self.name, kf.id), kf.cloud, None, kf.labels)
         in_range = np.linalg.norm(kf.cloud, axis=1) <= self.cfg.points.max_range_m
         grid = self._grids[kf.id]
-        above = height_above_ground(grid, kf.cloud[in_range]) > self.cfg.motion_filter.min_height_m \
-            if grid.ground is not None else np.ones(len(a.points), bool)
-        self._may_clear[kf.id] = above
+        if grid.ground is not None:
+            h = height_above_ground(grid, kf.cloud[in_range])
+            self._may_clear[kf.id] = (h > self.cfg.clear_above_m) & (h < self.cfg.clear_below_m)
+        else:
+            self._may_clear[kf.id] = np.zeros(len(a.points), bool)  # no ground, no safe clearing
         if kf.dynamic is not None:
             self.points.flag((self.name, kf.id), MOTION, kf.dynamic[in_range])
 
@@ -111,3 +118,19 @@ class RobotMap:
                 if robot == self.name and k in self._may_clear:
                     self.points.flag((robot, k), CROSS_ROBOT, cleared_by_others(self.raster, robot, a.world,
                                                                                self._may_clear[k]))
+
+
+class NullMap:
+    """Mapping switched off (``mapping.enabled: false``): every input is ignored."""
+
+    raster = None
+
+    def on_scan(self, *a) -> None: ...
+    def on_keyframe(self, *a) -> None: ...
+    def on_peer_submap(self, *a) -> None: ...
+    def finish(self) -> None: ...
+    def refresh(self, *a) -> None: ...
+
+
+def make_map(name: str, cfg: MapConfig):
+    return RobotMap(name, cfg) if cfg.enabled else NullMap()

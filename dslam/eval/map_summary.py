@@ -1,0 +1,99 @@
+"""``summary.json`` -> ``map``: per robot, its global map's size and growth, dynamic point removal, and
+(on simulated data) accuracy against the world mesh and the landmark test; plus the map exports."""
+
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+
+import numpy as np
+
+from dslam.eval.joint import shared_frame_tracks
+from dslam.eval.map_quality import accuracy, dynamic_removal, landmark_test, to_world
+from dslam.eval.metrics import align_se3
+from dslam.geometry import path_length
+from dslam.io.map_files import occupancy_from_raster, write_cloud, write_height_png, write_ros_map
+
+log = logging.getLogger(__name__)
+
+
+def growth(robot, checkpoints: int = 8) -> list[dict]:
+    """Map points and memory after the first k own keyframes, against distance driven (m)."""
+    m = robot.map.points
+    own = sorted(k for (r, k) in m.anchors if r == robot.name)
+    if not own:
+        return []
+    positions = {kf.id: kf.T_odom_lidar[:3, 3] for kf in robot.keyframes}
+    out = []
+    for k in np.unique(np.linspace(1, len(own), checkpoints).astype(int)):
+        ids = set(own[:k])
+        keep = {key: a for key, a in m.anchors.items() if key[0] != robot.name or key[1] in ids}
+        saved, m.anchors = m.anchors, keep
+        try:
+            n = len(m.cloud({robot.name}))
+        finally:
+            m.anchors = saved
+        dist = path_length(np.array([positions[i] for i in own[:k] if i in positions]))[-1]
+        out.append({"keyframes": int(k), "distance_m": float(dist), "map_points": int(n)})
+    return out
+
+
+def world_from_shared(team) -> np.ndarray | None:
+    """``T_world_shared``: the reference robot's true start, times the one rigid alignment of all robots'
+    shared-frame trajectories to the truth (as for ``ate_joint_rmse_m``): the shared frame's own offset
+    is a choice of gauge, not a map error."""
+    views = {v.spec.name: v for v in team.views}
+    ref = team.robots[0].reference
+    if ref not in views or views[ref].T_world_start is None:
+        return None
+    est, _, gt = shared_frame_tracks(team)
+    if not est:
+        return views[ref].T_world_start
+    A = align_se3(np.concatenate([est[n] for n in sorted(est)]), np.concatenate([gt[n] for n in sorted(est)]))
+    return views[ref].T_world_start @ A
+
+
+def map_summary(team, world=None) -> dict:
+    T_world_shared = world_from_shared(team)
+    out = {}
+    for robot in team.robots:
+        m = getattr(robot.map, "points", None)
+        if m is None:
+            continue
+        t0 = time.perf_counter()
+        cloud = m.cloud()
+        entry = {"frame": "shared" if robot.T_reference_own() is not None else "own",
+                 "anchors": len(m.anchors), "raw_points": m.raw_points(), "map_points": int(len(cloud)),
+                 "memory_mb": m.memory_bytes() / 2**20, "voxel_m": m.p.voxel_m,
+                 "cloud_ms": 1000 * (time.perf_counter() - t0), "anchors_retransformed": m.retransformed,
+                 "growth": growth(robot)}
+        entry["dynamic"] = dynamic_removal(robot.map, robot.name)
+        if world is not None and T_world_shared is not None and entry["frame"] == "shared":
+            own = to_world(m.cloud({robot.name}), T_world_shared)
+            peers = to_world(m.cloud({r.name for r in team.robots} - {robot.name}), T_world_shared)
+            entry["accuracy_own_points"] = accuracy(own, world)
+            entry["accuracy_peer_columns"] = accuracy(peers, world)
+            entry["landmarks"] = landmark_test(to_world(cloud, T_world_shared), world.poles)
+        out[robot.name] = entry
+    return out
+
+
+def write_map_exports(out_dir: Path, team) -> list[Path]:
+    """Per robot: ``maps/<robot>_map.ply`` and ``.pcd``, ``<robot>_height.png``, ``<robot>_occupancy.pgm/.yaml``."""
+    written = []
+    for robot in team.robots:
+        m = getattr(robot.map, "points", None)
+        if m is None:
+            continue
+        cloud = m.cloud()
+        base = out_dir / "maps" / robot.name
+        written += [write_cloud(f"{base}_map.ply", cloud), write_cloud(f"{base}_map.pcd", cloud)]
+        r = robot.map.raster
+        if r is not None:
+            written.append(write_height_png(f"{base}_height.png", r.heights, r.cell_m, f"{robot.name}: height map"))
+            seen_free = np.logical_or.reduce(list(r.free_by.values())) if r.free_by else np.zeros(r.heights.shape, bool)
+            heights = np.where(seen_free, np.nan, r.heights)  # eq. 5: a place seen free is free
+            written += list(write_ros_map(f"{base}_occupancy", occupancy_from_raster(heights, seen_free, r.cell_m,
+                                                                                    r.origin_xy)))
+    return written

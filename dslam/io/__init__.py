@@ -1,0 +1,1 @@
+"""File formats of dslam's products (maps); the algorithmic core never imports this package."""

@@ -1,0 +1,52 @@
+import numpy as np
+
+from dslam.frontend.keyframes import KeyframeSelector
+from dslam.frontend.submaps import height_grid
+from dslam.geometry import make_T
+from dslam.mapping.dynamic import MotionFilter, MotionFilterParams
+from dslam.mapping.rangeimage import RangeImage
+from dslam.maps.heightgrid import GridParams
+from tests.helpers import box_mesh, scan_meshes, street_scene
+
+
+def _drive(frames=40):
+    """Sensor drives +x at 1 m a frame past a parked car (which hides part of the wall at first); a car
+    comes the other way at 1.5 m a frame in the other lane."""
+    static = street_scene() + [box_mesh((14, 8, -1.0), (4.5, 2.0, 1.6))]  # the parked car
+    sel, mf, done = KeyframeSelector(), MotionFilter(MotionFilterParams()), []
+    for i in range(frames):
+        T = make_T(np.eye(3), np.array([float(i), 0.0, 0.0]))
+        car = box_mesh((45 - 1.5 * i, 4.0, -0.75), (4.5, 2.0, 1.5))  # 0.25 m clear of the road
+        pts, labels = scan_meshes(static, [car], T)
+        done += mf.add_scan(i, T, pts)
+        kf = sel.offer(i, 0.1 * i, T, pts, labels)
+        if kf is not None:
+            mf.add_keyframe(kf, height_grid(sel.keyframes, GridParams())[0])
+    return done + mf.finish()
+
+
+def test_the_moving_car_is_removed_and_static_surfaces_kept():
+    kfs = _drive()
+    lab = np.concatenate([k.labels for k in kfs])
+    dyn = np.concatenate([k.dynamic for k in kfs])
+    assert (lab == 1).sum() > 100
+    assert dyn[lab == 1].mean() > 0.9
+    assert dyn[lab == 0].mean() < 0.005
+
+
+def test_a_newly_visible_wall_is_not_called_dynamic():
+    """Wall points behind the parked car appear only once the sensor has passed it: still static."""
+    kfs = _drive()
+    late = [k for k in kfs if k.frame_index >= 16]
+    wall = np.concatenate([(k.cloud[:, 1] + k.T_odom_lidar[1, 3] > 11.5) & (np.abs(k.cloud[:, 0] + k.T_odom_lidar[0, 3] - 14) < 2.5)
+                           for k in late])
+    dyn = np.concatenate([k.dynamic for k in late])
+    assert wall.sum() > 20 and not dyn[wall].any()
+
+
+def test_range_image_sees_through_free_space_only():
+    wall = np.array([[20.0, y, z] for y in np.linspace(-5, 5, 200) for z in np.linspace(-1, 1, 40)])
+    img = RangeImage(wall)
+    assert img.seen_through(np.array([[10.0, 0.0, 0.0]]))[0]  # in front of the wall: the beams passed it
+    assert not img.seen_through(np.array([[30.0, 0.0, 0.0]]))[0]  # behind the wall: hidden, no evidence
+    assert not img.seen_through(np.array([[0.0, 0.0, 20.0]]))[0]  # above every beam: no evidence

@@ -1,0 +1,45 @@
+import numpy as np
+
+from dslam.geometry import make_T, rot_z
+from dslam.mapping.global_map import GlobalMap, GlobalMapParams
+
+
+def _cube(n=4000, seed=0, side=10.0):
+    return np.random.default_rng(seed).uniform(-side / 2, side / 2, (n, 3))
+
+
+def test_voxel_filter_bounds_the_map():
+    m = GlobalMap(GlobalMapParams(voxel_m=1.0))
+    pts = _cube()
+    for k in range(5):  # the same place seen five times: the map does not grow
+        m.add(("r0", k), pts + 0.01 * k, np.eye(4))
+    cloud = m.cloud()
+    assert len(cloud) <= 12**3  # at most one point per voxel of the 10 m cube (plus its border)
+    lo = np.min([a.world.min(axis=0) for a in m.anchors.values()], axis=0) - 0.5  # open3d's voxel origin
+    keys = np.floor((cloud - lo) / 1.0 + 1e-6).astype(int)
+    assert len(np.unique(keys, axis=0)) == len(cloud)  # one point (the centroid) per voxel
+    assert np.abs(cloud).max() <= 5.05
+
+
+def test_only_moved_anchors_are_retransformed_and_follow_their_pose():
+    m = GlobalMap(GlobalMapParams(voxel_m=0.1))
+    for k in range(10):
+        m.add(("r0", k), _cube(200, k, 2.0), make_T(np.eye(3), np.array([10.0 * k, 0, 0])))
+    before = m.retransformed
+    poses = {("r0", k): make_T(np.eye(3), np.array([10.0 * k, 0, 0])) for k in range(10)}
+    poses[("r0", 9)] = make_T(rot_z(0.1), np.array([90.0, 5.0, 0]))  # the back end moved the newest one
+    poses[("r0", 8)] = poses[("r0", 8)] @ make_T(np.eye(3), np.array([0.005, 0, 0]))  # under tolerance
+    assert m.set_poses(poses) == 1 and m.retransformed == before + 1
+    a = m.anchors[("r0", 9)]
+    assert np.allclose(a.world, a.points @ rot_z(0.1).T + np.array([90.0, 5.0, 0]), atol=1e-4)
+
+
+def test_flagged_points_leave_the_map_and_far_points_never_enter():
+    m = GlobalMap(GlobalMapParams(voxel_m=0.01, max_range_m=20.0))
+    pts = np.array([[1.0, 0, 0], [2.0, 0, 0], [30.0, 0, 0]])
+    m.add(("r0", 0), pts, np.eye(4))
+    assert len(m.cloud()) == 2
+    m.flag(("r0", 0), "motion", np.array([True, False]))
+    assert np.allclose(m.cloud(), [[2.0, 0, 0]], atol=0.01)
+    m.add(("r1", 0), pts)  # not yet placed (no loop to the reference): not in the map
+    assert len(m.cloud()) == 1 and m.memory_bytes() > 0

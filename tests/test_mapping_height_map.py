@@ -1,0 +1,49 @@
+import numpy as np
+
+from dslam.geometry import make_T
+from dslam.mapping.height_map import GlobalHeightMap, cleared_by_others
+from dslam.maps.heightgrid import HeightGrid
+
+
+def _grid(obstacles: dict, free: list, n=20):
+    """A 20 x 20 grid of 1 m cells: heights at given cells (row, col), free cells listed."""
+    h = np.full((n, n), np.nan, np.float32)
+    f = np.zeros((n, n), bool)
+    for rc in free:
+        h[rc], f[rc] = 0.0, True
+    for rc, v in obstacles.items():
+        h[rc] = v
+    return HeightGrid(h, f, 1.0)
+
+
+def test_a_place_one_robot_saw_free_clears_what_another_saw_there():
+    """r0 recorded a car at cell (10, 15) and a wall along column 5; r1, later, saw the car's cell free
+    and the wall still there."""
+    car, wall = (10, 15), {(r, 5): 3.0 for r in range(20)}
+    r0 = _grid({car: 1.5, **wall}, [])
+    free_r1 = [(r, c) for r in range(20) for c in range(8, 20)]
+    r1 = _grid(dict(wall), free_r1)
+    hm = GlobalHeightMap()
+    hm.add(("r0", 0), r0, np.eye(4))
+    hm.add(("r1", 0), r1, np.eye(4))
+    raster = hm.raster()
+    # r0's points: on the car and on the wall (grid frame: x along columns, y along rows, centred)
+    centre = lambda rc: np.array([rc[1] - 10 + 0.5, rc[0] - 10 + 0.5, 0.5])  # noqa: E731
+    pts = np.array([centre(car), centre((4, 5)), centre((12, 5))])
+    cleared = cleared_by_others(raster, "r0", pts, np.ones(3, bool))
+    assert cleared.tolist() == [True, False, False]
+    # a robot's own free cells never clear its own points, and ground points are never cleared
+    assert not cleared_by_others(raster, "r1", pts, np.ones(3, bool)).any()
+    assert not cleared_by_others(raster, "r0", pts, np.zeros(3, bool)).any()
+
+
+def test_cells_beside_an_obstacle_do_not_count_as_seen_free():
+    wall = {(r, 5): 3.0 for r in range(20)}
+    free = [(r, c) for r in range(20) for c in range(0, 20) if c != 5]
+    hm = GlobalHeightMap(wall_margin_cells=1)
+    hm.add(("r1", 0), _grid(wall, free), make_T(np.eye(3), np.array([100.0, 50.0, 0.0])))
+    raster = hm.raster()
+    r1_free = raster.free_by["r1"]
+    row, col, inside = raster.cells(np.array([[100.0 - 10 + 4.5, 50.5, 0], [100.0 - 10 + 9.5, 50.5, 0]]))
+    assert inside.all() and not r1_free[row[0], col[0]] and r1_free[row[1], col[1]]
+    assert np.nanmax(raster.heights) == 3.0
