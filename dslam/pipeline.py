@@ -24,7 +24,7 @@ from dslam.eval.loops import evaluate_loops
 from dslam.eval.map_summary import map_summary, write_map_exports
 from dslam.eval.metrics import evaluate_trajectory
 from dslam.eval.place import pcm_outlier_test, recall_offline
-from dslam.eval.plots import plot_shared, plot_step_times, plot_trajectories
+from dslam.eval.plots import plot_map_growth, plot_shared, plot_step_times, plot_trajectories
 from dslam.eval.summary import robots_table, team_table, write_summary
 from dslam.eval.trajectory_io import write_trajectory
 from dslam.progress import NullProgress, Progress
@@ -168,3 +168,5 @@ class Pipeline:
         write_message_log(self.out / "messages.csv", self.team.bus.stats.records)
         if self.cfg.mapping.enabled:
             write_map_exports(self.out, self.team)
+            if self.cfg.eval.plot and self.summary.get("map"):
+                plot_map_growth(self.out / "plots" / "map_growth.png", self.summary["map"], f"{self.cfg.name}: map size")

@@ -88,6 +88,9 @@ class Robot:
             self.loops.add_own(kf.id, grid, kf.T_odom_lidar, stacked)
             self.stages_s["loops"] += time.perf_counter() - t0
             self._feed_backend()
+        t0 = time.perf_counter()
+        self.map.follow(self.T_reference_own(), *self._estimate())  # the map follows the back end
+        self.stages_s["mapping"] += time.perf_counter() - t0
         header = Header(self.name, kf.id, kf.t, kf.T_odom_lidar, self.covariance)
         msgs = submap_messages(header, self.keyframes, grid)
         t0 = time.perf_counter()
@@ -151,11 +154,14 @@ class Robot:
         self.refresh_map()
         self.stages_s["mapping"] += time.perf_counter() - t0
 
-    def refresh_map(self) -> None:
-        """Move the global map to the current estimate (shared frame once a loop reaches the reference)."""
+    def _estimate(self) -> tuple[dict, dict]:
         own = self.backend.trajectory() if self.backend is not None else {k.id: k.T_odom_lidar for k in self.keyframes}
         frames = {p: self.backend.frame_transform(p) for p in self.backend.peers} if self.backend is not None else {}
-        self.map.refresh(self.T_reference_own(), own, frames)
+        return own, frames
+
+    def refresh_map(self) -> None:
+        """Move the global map to the current estimate (shared frame once a loop reaches the reference)."""
+        self.map.refresh(self.T_reference_own(), *self._estimate())
 
     # -- results -------------------------------------------------------------------------------------
     @property

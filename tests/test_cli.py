@@ -60,6 +60,12 @@ def test_run_writes_the_results_folder(tmp_path, backend):
     assert budget["vs_odometry"] >= 1.0 and budget["real_time_factor"] > 0 and budget["data_s"] > 4.0
     assert {"candidates", "accepted", "false_positive"} <= set(s["loops"])
     assert "x odometry" in (out / "summary.md").read_text()
+    m = s["map"]["r0"]  # the reference: its map is in the shared frame (r1 here never meets r0)
+    assert m["frame"] == "shared" and m["map_points"] > 1000 and m["memory_mb"] > 0 and len(m["growth"]) >= 2
+    assert 0 <= m["dynamic"]["frame_to_frame"]["static_removed"] < 0.05
+    assert m["accuracy_own_points"]["median_m"] < 0.5 and "pairs" in m["landmarks"]
+    for f in ("r0_map.ply", "r0_map.pcd", "r0_height.png", "r0_occupancy.pgm", "r0_occupancy.yaml"):
+        assert (out / "maps" / f).stat().st_size > 100, f
     log = (out / "messages.csv").read_text().splitlines()
     assert log[0].startswith("seq,topic,sender") and len(log) == b["messages"] + 1
 

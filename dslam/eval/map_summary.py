@@ -11,7 +11,6 @@ import numpy as np
 
 from dslam.eval.joint import shared_frame_tracks
 from dslam.eval.map_quality import accuracy, dynamic_removal, landmark_test, to_world
-from dslam.eval.metrics import align_se3
 from dslam.geometry import path_length
 from dslam.io.map_files import occupancy_from_raster, write_cloud, write_height_png, write_ros_map
 
@@ -39,10 +38,23 @@ def growth(robot, checkpoints: int = 8) -> list[dict]:
     return out
 
 
+def align_xyz_yaw(est: np.ndarray, gt: np.ndarray) -> np.ndarray:
+    """4-DoF (x, y, z, yaw) alignment of positions (N, 3) onto others: 2D Umeyama in x-y, mean z offset.
+    Unlike a full SE(3) fit it stays determined on a straight trajectory (no roll about the line)."""
+    a, b = est[:, :2] - est[:, :2].mean(0), gt[:, :2] - gt[:, :2].mean(0)
+    yaw = np.arctan2((a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum(), (a * b).sum())
+    c, s_ = np.cos(yaw), np.sin(yaw)
+    T = np.eye(4)
+    T[:2, :2] = [[c, -s_], [s_, c]]
+    T[:2, 3] = gt[:, :2].mean(0) - T[:2, :2] @ est[:, :2].mean(0)
+    T[2, 3] = gt[:, 2].mean() - est[:, 2].mean()
+    return T
+
+
 def world_from_shared(team) -> np.ndarray | None:
-    """``T_world_shared``: the reference robot's true start, times the one rigid alignment of all robots'
-    shared-frame trajectories to the truth (as for ``ate_joint_rmse_m``): the shared frame's own offset
-    is a choice of gauge, not a map error."""
+    """``T_world_shared``: the reference robot's true start, times one alignment of all robots'
+    shared-frame trajectories to the truth (x, y, z and yaw: the shared frame's own offset is a choice of
+    gauge, not a map error; roll and pitch are not fitted, so a tilted map counts)."""
     views = {v.spec.name: v for v in team.views}
     ref = team.robots[0].reference
     if ref not in views or views[ref].T_world_start is None:
@@ -50,7 +62,8 @@ def world_from_shared(team) -> np.ndarray | None:
     est, _, gt = shared_frame_tracks(team)
     if not est:
         return views[ref].T_world_start
-    A = align_se3(np.concatenate([est[n] for n in sorted(est)]), np.concatenate([gt[n] for n in sorted(est)]))
+    names = sorted(est)
+    A = align_xyz_yaw(np.concatenate([est[n][:, :3, 3] for n in names]), np.concatenate([gt[n][:, :3, 3] for n in names]))
     return views[ref].T_world_start @ A
 
 
@@ -67,6 +80,9 @@ def map_summary(team, world=None) -> dict:
                  "anchors": len(m.anchors), "raw_points": m.raw_points(), "map_points": int(len(cloud)),
                  "memory_mb": m.memory_bytes() / 2**20, "voxel_m": m.p.voxel_m,
                  "cloud_ms": 1000 * (time.perf_counter() - t0), "anchors_retransformed": m.retransformed,
+                 "follow_ms": {"mean": float(np.mean(m.update_ms)) if m.update_ms else None,
+                               "p99": float(np.percentile(m.update_ms, 99)) if m.update_ms else None,
+                               "calls": len(m.update_ms)},
                  "growth": growth(robot)}
         entry["dynamic"] = dynamic_removal(robot.map, robot.name)
         if world is not None and T_world_shared is not None and entry["frame"] == "shared":

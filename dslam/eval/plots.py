@@ -75,3 +75,21 @@ def plot_step_times(path: str | Path, timing: dict, title: str) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_map_growth(path: str | Path, maps: dict, title: str) -> Path:
+    """Global-map points against distance driven, per robot (``summary.json`` -> ``map.*.growth``)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for name, m in maps.items():
+        g = m.get("growth", [])
+        if g:
+            ax.plot([p["distance_m"] for p in g], [p["map_points"] / 1e6 for p in g], "o-", label=f"{name}: own points")
+    ax.set(xlabel="distance driven [m]", ylabel="map points [millions]", title=title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

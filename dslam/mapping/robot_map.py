@@ -101,17 +101,22 @@ class RobotMap:
             self._add_own(kf)
 
     # -- the map in the shared frame -----------------------------------------------------------------
-    def refresh(self, T_shared_own: np.ndarray | None, own: dict[int, np.ndarray], frames: dict[str, np.ndarray]) -> None:
-        """Place every anchor with the current estimate: ``T_shared_own`` (this robot's odometry frame in
-        the shared frame; None before any loop with the reference: the map stays in the own frame),
-        ``own`` keyframe poses ``T_odom_kf``, ``frames[peer]`` = ``T_own_peer`` frames."""
+    def follow(self, T_shared_own: np.ndarray | None, own: dict[int, np.ndarray], frames: dict[str, np.ndarray]) -> int:
+        """Move the anchors to the current estimate (cheap: only those that moved are re-transformed):
+        ``T_shared_own`` is this robot's odometry frame in the shared frame (None before any loop with the
+        reference: the map stays in the own frame), ``own`` the keyframe poses ``T_odom_kf``,
+        ``frames[peer]`` the ``T_own_peer`` frame transforms. Returns the anchors re-transformed."""
         T_so = np.eye(4) if T_shared_own is None else T_shared_own
         poses = {(self.name, k): T_so @ T for k, T in own.items()}
         for (peer, j), P in self._peer_poses.items():
             if frames.get(peer) is not None:
                 poses[(peer, j)] = T_so @ frames[peer] @ P
-        self.points.set_poses(poses)
         self.heights.set_poses(poses)
+        return self.points.set_poses(poses)
+
+    def refresh(self, T_shared_own: np.ndarray | None, own: dict[int, np.ndarray], frames: dict[str, np.ndarray]) -> None:
+        """:meth:`follow`, then the height raster and the multi-robot rule (what a reader of the map needs)."""
+        self.follow(T_shared_own, own, frames)
         self.raster = self.heights.raster()
         if self.cfg.cross_robot and self.raster is not None:
             for (robot, k), a in self.points.placed():
@@ -129,6 +134,7 @@ class NullMap:
     def on_keyframe(self, *a) -> None: ...
     def on_peer_submap(self, *a) -> None: ...
     def finish(self) -> None: ...
+    def follow(self, *a) -> int: return 0
     def refresh(self, *a) -> None: ...
 
 
