@@ -141,3 +141,33 @@ def street_scene():
     """Ground (z = -1.73 below the sensor's start), a wall along the street, a pole."""
     return [box_mesh((0, 0, -1.83), (200, 200, 0.2)), box_mesh((0, 12, 2.0), (120, 0.5, 8.0)),
             box_mesh((10, -6, 0.0), (0.3, 0.3, 3.5))]
+
+
+# -- occupancy grids ---------------------------------------------------------------------------------
+def room_grid(h: int = 120, w: int = 160, seed: int = 0, rooms: int = 7):
+    """A synthetic floor plan: free space inside an outer wall, with random room walls and pillars."""
+    from dslam.merge.grid import Cell, OccupancyGrid
+
+    rng = np.random.default_rng(seed)
+    cells = np.full((h, w), Cell.UNKNOWN, np.int8)
+    cells[5 : h - 5, 5 : w - 5] = Cell.FREE
+    cells[5, 5 : w - 5] = cells[h - 6, 5 : w - 5] = Cell.OCCUPIED
+    cells[5 : h - 5, 5] = cells[5 : h - 5, w - 6] = Cell.OCCUPIED
+    for _ in range(rooms):
+        r0, c0 = rng.integers(10, h - 40), rng.integers(10, w - 50)
+        rh, rw = rng.integers(15, 35), rng.integers(20, 45)
+        cells[r0, c0 : c0 + rw] = cells[r0 + rh, c0 : c0 + rw] = Cell.OCCUPIED
+        cells[r0 : r0 + rh, c0] = Cell.OCCUPIED
+        cells[r0 : r0 + rh // 2, c0 + rw] = Cell.OCCUPIED  # a door gap
+    for r, c in zip(rng.integers(10, h - 10, 6), rng.integers(10, w - 10, 6)):
+        cells[r : r + 3, c : c + 3] = Cell.OCCUPIED
+    return OccupancyGrid(cells, 0.05)
+
+
+def moved_grid(g, T):
+    """``g`` turned and shifted so that placing the result by T (centre convention) lays it back on g."""
+    from dslam.merge.grid import MapTransform, warp
+
+    c, s = np.cos(T.theta), np.sin(T.theta)
+    t = -np.array([[c, s], [-s, c]]) @ np.array([T.dx, T.dy])
+    return warp(g, MapTransform(float(t[0]), float(t[1]), -T.theta), g.shape, g.centre)

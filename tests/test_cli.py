@@ -85,3 +85,24 @@ def test_sim_export_and_bench(tmp_path):
     assert len(list((tmp_path / "k" / "velodyne").glob("*.bin"))) == 3
     r = runner.invoke(app, ["sim", "bench", str(p), "--frames", "5"])
     assert r.exit_code == 0 and "scans/s" in r.output
+
+
+def test_merge_grids_writes_the_merged_map_and_the_transform(tmp_path):
+    from dslam.merge.grid import MapTransform
+    from tests.helpers import moved_grid, room_grid
+
+    g = room_grid(seed=2)
+    b = moved_grid(g, MapTransform(4.0, 3.0, 1.0))
+    code = {0: 127, 1: 255, 2: 0}
+    for name, grid in (("a.txt", g), ("b.txt", b)):
+        (tmp_path / name).write_text("\n".join(" ".join(str(code[int(v)]) for v in row) for row in grid.cells))
+    out = tmp_path / "merged.png"
+    r = runner.invoke(app, ["merge-grids", str(tmp_path / "a.txt"), str(tmp_path / "b.txt"), "--method", "smm+hill",
+                            "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    t = json.loads(out.with_suffix(".json").read_text())["transform"]
+    assert abs(t["dx_cells"] - 4.0) < 2 and abs(t["dy_cells"] - 3.0) < 2 and abs(t["theta_rad"] - 1.0) < 0.02
+    assert out.stat().st_size > 1000
+    (tmp_path / "c.txt").write_text("0 0\n0\n")
+    r = runner.invoke(app, ["merge-grids", str(tmp_path / "a.txt"), str(tmp_path / "c.txt")])
+    assert r.exit_code == 2 and "different lengths" in r.output

@@ -149,5 +149,24 @@ def sim_bench(
     console.print(bench_render(ds, frames).as_text())
 
 
+@app.command("merge-grids")
+def merge_grids(
+    a: Path = typer.Argument(..., help="first map: a map_server .yaml or a text grid (0 occ, 127 unknown, 255 free)"),
+    b: Path = typer.Argument(..., help="second map, placed into the first's frame"),
+    method: str = typer.Option("smm+pso", help="smm, smm+aco|pso|hill|annealing|random_walk|brute, or a search alone"),
+    out: Path = typer.Option(Path("merged.png"), "--out", "-o", help="merged map (PNG); the transform goes beside it"),
+    resolution: float = typer.Option(0.05, help="metres per cell of text grids"),
+) -> None:
+    """Estimate the transform between two occupancy grids and write the merged map (TBM conjunction)."""
+    _logging(False)
+    from dslam.cli.merge import run_merge
+
+    try:
+        report = run_merge(a, b, method, out, resolution)
+    except DslamError as e:
+        _fail(e)
+    console.print(report)
+
+
 if __name__ == "__main__":
     app()

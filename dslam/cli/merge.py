@@ -1,0 +1,38 @@
+"""``dslam merge-grids``: read two grids, estimate, write the merged PNG and the transform (JSON)."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from dslam.io.grid_files import read_grid, write_rgb_png
+from dslam.merge.methods import MergeParams, estimate
+from dslam.merge.objectives import acceptance_index, picture_distance
+from dslam.merge.tbm import CONFLICT, merge_maps
+
+
+def run_merge(a_path: Path, b_path: Path, method: str, out: Path, resolution: float) -> str:
+    a, b = read_grid(a_path, resolution), read_grid(b_path, resolution)
+    t0 = time.perf_counter()
+    hyps = estimate(a, b, MergeParams(method=method))
+    seconds = time.perf_counter() - t0
+    best = hyps[0].T
+    merged = merge_maps(a, b, best)
+    write_rgb_png(out, merged.rgb())
+    result = {
+        "method": method, "seconds": seconds,
+        "transform": {"dx_cells": best.dx, "dy_cells": best.dy, "theta_rad": best.theta,
+                      "theta_deg": float(np.degrees(best.theta)), "dx_m": best.dx * a.resolution_m,
+                      "dy_m": best.dy * a.resolution_m,
+                      "convention": "p_A = R(theta) (p_B - c_B) + c_A + (dx, dy); x = column, y = row, cells"},
+        "acceptance_index": acceptance_index(a, b, best), "picture_distance": picture_distance(a, b, best),
+        "conflict_cells": int((merged.decide() == CONFLICT).sum()),
+        "hypotheses": [{"dx": h.T.dx, "dy": h.T.dy, "theta": h.T.theta, "score": h.score} for h in hyps],
+    }
+    side = out.with_suffix(".json")
+    side.write_text(json.dumps(result, indent=2))
+    return (f"{method}: dx {best.dx:.1f}, dy {best.dy:.1f} cells, theta {np.degrees(best.theta):.2f} deg in {seconds:.2f} s; "
+            f"acceptance {result['acceptance_index']:.3f}; wrote {out} and {side}")
