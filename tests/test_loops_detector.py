@@ -44,3 +44,22 @@ def test_scan_context_detector_runs_on_the_same_interface():
     for k, T in enumerate(B[12:]):
         det.add_peer("b", k, grid_seen_from(SCENE, T), T)
     assert det.recognizer.name == "scan_context" and len(det.queries) == 8
+
+
+import pytest  # noqa: E402
+
+
+@pytest.mark.parametrize("mode", ["estimate", "refine"])
+def test_grid_merging_gives_or_refines_the_coarse_pose(mode):
+    from dslam.loops.grid_merge import GridMergeUse
+
+    A, B = _robot_poses()
+    T_odomB_world = se2_to_T(7.0, -3.0, 0.7)
+    det = LoopDetector(LoopParams(grid_merge=GridMergeUse(mode=mode)))
+    for k, T in enumerate(A[:12]):
+        det.add_own(k, grid_seen_from(SCENE, T), T, _local(T))
+    for k, T in enumerate(B[:12]):
+        det.add_peer("b", k, grid_seen_from(SCENE, T), T_odomB_world @ T)
+    near = [c for c in det.candidates if planar_error(se2_to_T(*c.coarse), inv(A[c.own_kf]) @ B[c.peer_kf])[0] < 1.0]
+    assert len(det.candidates) >= 4 and len(near) >= 0.8 * len(det.candidates)
+    assert len(det.accepted("b")) >= 4

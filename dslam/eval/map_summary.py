@@ -11,7 +11,7 @@ import numpy as np
 
 from dslam.eval.joint import shared_frame_tracks
 from dslam.eval.map_quality import accuracy, dynamic_removal, landmark_test, to_world
-from dslam.geometry import path_length
+from dslam.geometry import path_length, transform_points
 from dslam.io.map_files import occupancy_from_raster, write_cloud, write_height_png, write_ros_map
 
 log = logging.getLogger(__name__)
@@ -67,6 +67,30 @@ def world_from_shared(team) -> np.ndarray | None:
     return views[ref].T_world_start @ A
 
 
+def views_of(team) -> dict:
+    return {v.spec.name: v for v in team.views}
+
+
+def own_frame_accuracy(robot, view, world) -> dict:
+    """Accuracy of the robot's own points placed by its own estimate and aligned to the truth alone: the
+    mapping chain's quality without the error of the inter-robot alignment."""
+    if view.gt_poses is None or not robot.keyframes:
+        return {}
+    est = robot.backend.trajectory() if robot.backend is not None else {k.id: k.T_odom_lidar for k in robot.keyframes}
+    frames = {kf.id: kf.frame_index for kf in robot.keyframes}
+    ids = [k for (r, k) in robot.map.points.anchors if r == robot.name and k in est]
+    if not ids:
+        return {}
+    A = align_xyz_yaw(np.array([est[k][:3, 3] for k in ids]), np.array([view.gt_poses[frames[k]][:3, 3] for k in ids]))
+    parts = []
+    for k in ids:
+        a = robot.map.points.anchors[(robot.name, k)]
+        parts.append(transform_points(view.T_world_start @ A @ est[k], a.points[~a.removed].astype(float)))
+    pts = np.vstack(parts)
+    pts = pts[:: max(1, len(pts) // 1_000_000)]
+    return accuracy(pts, world)
+
+
 def map_summary(team, world=None) -> dict:
     T_world_shared = world_from_shared(team)
     out = {}
@@ -91,6 +115,8 @@ def map_summary(team, world=None) -> dict:
             entry["accuracy_own_points"] = accuracy(own, world)
             entry["accuracy_peer_columns"] = accuracy(peers, world)
             entry["landmarks"] = landmark_test(to_world(cloud, T_world_shared), world.poles)
+        if world is not None:
+            entry["accuracy_own_points_own_frame"] = own_frame_accuracy(robot, views_of(team)[robot.name], world)
         out[robot.name] = entry
     return out
 

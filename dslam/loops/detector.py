@@ -19,6 +19,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from dslam.geometry import inv
+from dslam.loops.grid_merge import GridMergeUse, merge_pose
 from dslam.loops.icp import IcpParams, as_target, refine, target_points
 from dslam.loops.pcm import LoopHypothesis, Pcm, PcmParams
 from dslam.loops.se2 import from_xyyaw, to_xyyaw
@@ -49,6 +50,7 @@ class LoopParams(BaseModel):
     scan_context: ScanContextParams = ScanContextParams()
     icp: IcpParams = IcpParams()
     pcm: PcmParams = PcmParams()
+    grid_merge: GridMergeUse = GridMergeUse()
 
     @property
     def threshold(self) -> float:
@@ -171,6 +173,8 @@ class LoopDetector:
         if key in self._tried:
             return
         self._tried.add(key)
+        coarse = merge_pose(self.own_grids[own_kf], self.peer_grids[peer][peer_kf], np.asarray(coarse, float),
+                            self.params.grid_merge)
         c = Candidate(own_kf, peer, peer_kf, score, np.asarray(coarse, float))
         self.candidates.append(c)
         t0 = time.perf_counter()

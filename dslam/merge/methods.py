@@ -12,9 +12,9 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from dslam.errors import ConfigError
 from dslam.merge import search
-from dslam.merge.search import SearchParams
 from dslam.merge.grid import MapTransform, OccupancyGrid, check_pair
 from dslam.merge.objectives import ObjectiveKind, PairObjective
+from dslam.merge.search import SearchParams
 from dslam.merge.smm import Hypothesis, SmmParams, smm
 
 log = logging.getLogger(__name__)
