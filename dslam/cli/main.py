@@ -153,7 +153,7 @@ def sim_bench(
 def merge_grids(
     a: Path = typer.Argument(..., help="first map: a map_server .yaml or a text grid (0 occ, 127 unknown, 255 free)"),
     b: Path = typer.Argument(..., help="second map, placed into the first's frame"),
-    method: str = typer.Option("smm+pso", help="smm, smm+aco|pso|hill|annealing|random_walk|brute, or a search alone"),
+    method: str = typer.Option("smm+hill", help="smm, smm+aco|pso|hill|annealing|random_walk|brute, or a search alone"),
     out: Path = typer.Option(Path("merged.png"), "--out", "-o", help="merged map (PNG); the transform goes beside it"),
     resolution: float = typer.Option(0.05, help="metres per cell of text grids"),
 ) -> None:

@@ -20,6 +20,20 @@ def _top_view(ax, title: str) -> None:
     ax.legend(loc="best", fontsize=8)
 
 
+def _figure(path: str | Path, figsize):
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=figsize)
+    return path, fig, ax
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def plot_trajectories(path: str | Path, tracks: dict[str, tuple[np.ndarray, np.ndarray | None]], title: str) -> Path:
     """Top view (x-y) of each robot's estimate (already aligned) and its ground truth, one panel each."""
     path = Path(path)
@@ -41,9 +55,7 @@ def plot_trajectories(path: str | Path, tracks: dict[str, tuple[np.ndarray, np.n
 
 def plot_shared(path: str | Path, est: dict[str, np.ndarray], gt: dict[str, np.ndarray], title: str) -> Path:
     """All robots in the shared frame over their ground truth, in one panel (no alignment applied)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig, ax = plt.subplots(figsize=(8, 8))
+    path, fig, ax = _figure(path, (8, 8))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for k, name in enumerate(sorted(est)):
         c = colours[k % len(colours)]
@@ -51,37 +63,24 @@ def plot_shared(path: str | Path, est: dict[str, np.ndarray], gt: dict[str, np.n
         ax.plot(est[name][:, 0, 3], est[name][:, 1, 3], "-", color=c, lw=1.0, label=f"{name} estimate")
     ax.plot([], [], "-", color="k", alpha=0.35, lw=2.0, label="ground truth")
     _top_view(ax, title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_step_times(path: str | Path, timing: dict, title: str) -> Path:
     """Back-end time per optimisation step against the number of own keyframes (Figure 4 of Han 2024)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig, ax = plt.subplots(figsize=(8, 4))
+    path, fig, ax = _figure(path, (8, 4))
     for name, t in timing.items():
         if isinstance(t, dict) and t.get("series"):
             ax.plot(t["keyframes"], t["series"], ".", ms=2, label=f"{name} ({timing.get('kind', '')})")
-    ax.set_xlabel("own keyframes in the graph")
-    ax.set_ylabel("step time [ms]")
-    ax.set_yscale("log")
-    ax.set_title(title)
+    ax.set(xlabel="own keyframes in the graph", ylabel="step time [ms]", yscale="log", title=title)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_map_growth(path: str | Path, maps: dict, title: str) -> Path:
     """Global-map points against distance driven, per robot (``summary.json`` -> ``map.*.growth``)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig, ax = plt.subplots(figsize=(7, 4))
+    path, fig, ax = _figure(path, (7, 4))
     for name, m in maps.items():
         g = m.get("growth", [])
         if g:
@@ -89,7 +88,4 @@ def plot_map_growth(path: str | Path, maps: dict, title: str) -> Path:
     ax.set(xlabel="distance driven [m]", ylabel="map points [millions]", title=title)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)

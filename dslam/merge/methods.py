@@ -36,7 +36,7 @@ REFINERS = {Refiner.ACO: search.aco, Refiner.PSO: search.pso, Refiner.HILL: sear
 
 class MergeParams(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    method: str = Field("smm+pso", description="smm, smm+<refiner>, or a refiner alone (global search)")
+    method: str = Field("smm+hill", description="smm, smm+<refiner>, or a refiner alone (global search)")
     objective: ObjectiveKind = ObjectiveKind.OVERLAP
     smm: SmmParams = SmmParams()
     search: SearchParams = SearchParams()

@@ -38,7 +38,7 @@ class SmmParams(BaseModel):
     model_config = ConfigDict(extra="forbid")
     translation: Translation = Translation.CORRELATION
     n_theta: int = Field(360, ge=36, description="Hough angles over [0, pi)")
-    rotations: int = Field(4, ge=1, description="rotation peaks kept (each with its twin + pi)")
+    rotations: int = Field(8, ge=1, description="rotation peaks kept (each with its twin + pi)")
     translations: int = Field(3, ge=1, description="peaks kept per axis")
     hypotheses: int = Field(5, ge=1)
 
