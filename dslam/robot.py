@@ -24,6 +24,7 @@ from dslam.frontend.submaps import height_grid, submap_messages
 from dslam.loops.detector import LoopDetector
 from dslam.mapping.robot_map import make_map
 from dslam.maps.heightgrid import HeightGrid
+from dslam.net.journal import NullJournal
 
 log = logging.getLogger(__name__)
 
@@ -45,6 +46,8 @@ class Robot:
         self.loops_removed = 0
         self.reference = cfg.backend.reference or cfg.robots[0].name
         self.map = make_map(name, cfg.mapping)
+        self.journal = NullJournal()  # a networked robot journals what builds its state (dslam.net.journal)
+        self.replaying = False  # while a checkpoint is replayed: nothing is published
         for v in cfg.comm.send:
             bus.subscribe(name, TOPIC[v.kind], self.on_message)
 
@@ -64,6 +67,7 @@ class Robot:
         nested = self._nested()  # stages timed inside _publish, counted apart
         kf = self.selector.offer(frame.index, frame.t, pose, points, labels)
         if kf is not None:
+            self.journal.keyframe(kf)
             self._publish(kf)
         nested = self._nested() - nested
         t2 = time.perf_counter()
@@ -97,7 +101,7 @@ class Robot:
         for v in dict.fromkeys(list(self.cfg.comm.send) + list(self.cfg.comm.measure)):
             data = encode(msgs[v.value])
             self.submap_bytes[v.value].append(len(data))
-            if v in self.cfg.comm.send:
+            if v in self.cfg.comm.send and not self.replaying:
                 self.bus.publish(self.name, TOPIC[v.kind], data, kf.t)
         self.stages_s["encode"] += time.perf_counter() - t0
 
@@ -114,6 +118,7 @@ class Robot:
             log.warning("%s: dropped a message from %s claiming to be %s", self.name, sender, msg.header.robot)
             return
         self.peer_submaps[sender][msg.header.keyframe_id] = msg
+        self.journal.message(sender, payload, t)
         if isinstance(msg, (Submap25D, Submap2D)):
             if isinstance(msg, Submap25D):
                 grid = HeightGrid(msg.heights, msg.free, msg.cell_m)
@@ -203,5 +208,6 @@ class Robot:
             "submaps_received": {s: len(m) for s, m in self.peer_submaps.items()},
             "messages_rejected": dict(self.rejected),
             "loops_in_backend": len(self._fed_loops),
+            "loops_accepted": sorted([peer, int(i), int(j)] for peer, i, j in self._fed_loops),
             "loops_removed_from_backend": self.loops_removed,
         }

@@ -149,6 +149,47 @@ def sim_bench(
     console.print(bench_render(ds, frames).as_text())
 
 
+@app.command("robot")
+def robot_cmd(
+    config: Path = typer.Argument(..., help="YAML config; the robot's part of the data and its peers"),
+    name: str = typer.Option(..., "--name", help="which robot of the config this process is"),
+    out: Path = typer.Option(None, "--out", "-o", help="results folder (default results/<name>)"),
+    resume: bool = typer.Option(False, "--resume", help="rebuild from the folder's checkpoint and carry on"),
+    set_: Optional[List[str]] = SetOpt,
+) -> None:
+    """Run one robot as its own process, talking to its peers over Zenoh (team key: $DSLAM_TEAM_KEY)."""
+    _logging(False)
+    from dslam.cli.progress import RichProgress
+    from dslam.config import load_config
+    from dslam.net.robot_process import run_robot
+
+    try:
+        s = run_robot(load_config(config, set_ or []), name, out or Path("results") / name, RichProgress(), resume)
+    except DslamError as e:
+        _fail(e)
+    console.print(f"{name}: {s['keyframes']} keyframes, {s['submaps_received_total']} submaps received, "
+                  f"{s['loops_in_backend']} loops in the graph, ATE {s.get('ate_rmse_m', float('nan')):.3f} m")
+
+
+@app.command("team")
+def team_cmd(
+    config: Path = typer.Argument(..., help="YAML config; every robot in it becomes a process"),
+    out: Path = typer.Option(Path("results/team"), "--out", "-o"),
+    set_: Optional[List[str]] = SetOpt,
+) -> None:
+    """Start every robot of a config as a process on this machine (Zenoh on loopback); one summary."""
+    _logging(False)
+    from dslam.net.launcher import run_team
+
+    try:
+        summary = run_team(config, out, set_ or [])
+    except DslamError as e:
+        _fail(e)
+    console.print((out / "summary.md").read_text(), soft_wrap=True)
+    if any(c != 0 for c in summary["exit_codes"].values()):
+        raise typer.Exit(1)
+
+
 @app.command("merge-grids")
 def merge_grids(
     a: Path = typer.Argument(..., help="first map: a map_server .yaml or a text grid (0 occ, 127 unknown, 255 free)"),

@@ -14,6 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from dslam.backend import BackendKind, GlobalParams, SlidingWindowParams
 from dslam.comm.inprocess import BusConfig
 from dslam.comm.messages import Variant
+from dslam.comm.zenoh_bus import ZenohParams
 from dslam.frontend.keyframes import KeyframeParams
 from dslam.loops.detector import LoopParams
 from dslam.mapping.robot_map import MapConfig
@@ -111,6 +112,26 @@ class OdometryConfig(Strict):
     adaptive_threshold: KissThreshold = KissThreshold()
 
 
+class Pace(str, Enum):
+    REALTIME = "realtime"  # frames at their timestamps (divided by `speed`)
+    FAST = "fast"  # as fast as the robot can
+
+
+class AuthConfig(Strict):
+    key: str | None = Field(None, description="the team key (HMAC-SHA256); prefer the environment variable")
+    key_env: str = Field("DSLAM_TEAM_KEY", description="environment variable holding the team key")
+
+
+class NetConfig(Strict):
+    """Robots as separate processes (``dslam robot`` / ``dslam team``)."""
+
+    pace: Pace = Pace.REALTIME
+    speed: float = Field(1.0, gt=0, description="realtime pace: data seconds per wall second")
+    linger_s: float = Field(3.0, ge=0, description="after its last frame, keep exchanging for this long")
+    base_port: int = Field(7447, ge=1024, le=65000, description="dslam team: robot k listens on base_port + k")
+    timeout_s: float = Field(3600.0, gt=0, description="dslam team: a robot still running then is killed")
+
+
 class CommConfig(Strict):
     send: list[Variant] = Field(default_factory=lambda: [Variant.D25], description="submap variants sent to peers")
     measure: list[Variant] = Field(default_factory=lambda: [Variant.D2, Variant.D3],
@@ -118,6 +139,9 @@ class CommConfig(Strict):
     pose_sigma_m: float = Field(0.05, gt=0, description="1-sigma of a submap's pose, sent with it")
     pose_sigma_rad: float = Field(0.005, gt=0)
     bus: BusConfig = BusConfig()
+    zenoh: ZenohParams = ZenohParams()
+    auth: AuthConfig = AuthConfig()
+    net: NetConfig = NetConfig()
 
 
 class BackendConfig(Strict):

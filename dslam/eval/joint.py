@@ -35,15 +35,18 @@ def shared_frame_tracks(team) -> tuple[dict, dict, dict]:
     return est, odo, gt
 
 
+def joint_rmse(tracks: dict[str, np.ndarray], gt: dict[str, np.ndarray]) -> dict[str, float]:
+    """Per robot ATE RMSE (m) after one common SE(3) alignment of all ``tracks`` (shared frame) to ``gt``."""
+    names = sorted(tracks)
+    A = align_se3(np.concatenate([tracks[n] for n in names]), np.concatenate([gt[n] for n in names]))
+    return {n: _rmse(A[None] @ tracks[n], gt[n]) for n in names}
+
+
 def joint_ate(team) -> dict:
     est, odo, gt = shared_frame_tracks(team)
     out = {"reference": team.robots[0].reference, "robots_in_shared_frame": sorted(est)}
     if not est:
         return out
-    names = sorted(est)
     for label, tracks in (("backend", est), ("odometry", odo)):
-        E = np.concatenate([tracks[n] for n in names])
-        G = np.concatenate([gt[n] for n in names])
-        A = align_se3(E, G)
-        out[label] = {n: _rmse(A[None] @ tracks[n], gt[n]) for n in names}
+        out[label] = joint_rmse(tracks, gt)
     return out

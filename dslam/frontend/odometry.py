@@ -56,3 +56,11 @@ class Odometry:
         deskewed, _ = self.kiss.register_frame(frame.points, stamps)
         self.poses.append(self.kiss.last_pose.copy())
         return self.poses[-1], deskewed
+
+    def resume(self, poses: np.ndarray) -> None:
+        """Continue after a restart from the poses of the frames already done: KISS-ICP's local map is
+        rebuilt from the next scans, its motion model starts from the last step."""
+        self.poses = [np.array(p) for p in poses]
+        if self.poses:
+            self.kiss.last_pose = self.poses[-1].copy()
+            self.kiss.last_delta = np.linalg.inv(self.poses[-2]) @ self.poses[-1] if len(self.poses) > 1 else np.eye(4)

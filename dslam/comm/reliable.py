@@ -1,0 +1,189 @@
+"""Sequence numbers, duplicate and replay rejection, and recovery of lost messages over any transport.
+
+Every DATA message a robot sends carries its next sequence number and stays in a bounded history. A
+receiver tracks, per sender, the highest contiguous number seen and the numbers seen above it; a number
+seen before is a duplicate (a network echo or a replay) and is dropped, counted. Gaps are asked for
+again with a NACK every ``nack_interval_s``; each sender announces its latest number in a HEARTBEAT
+every ``heartbeat_interval_s``, so losses at the tail are noticed too. The addressee of a NACK resends
+what it still holds. Out-of-order arrivals are delivered as they come (submaps are independent).
+
+A sender's numbers start from its start time in milliseconds times 2^20, so a restarted robot continues
+above its old numbers; a jump of more than ``max_gap`` is taken as a new incarnation (no NACK storm).
+"""
+
+from __future__ import annotations
+
+import logging
+import struct
+import time
+from collections import Counter, OrderedDict
+from dataclasses import dataclass, field
+from typing import Callable
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from dslam.comm.envelope import Envelope, EnvelopeError, EnvKind, open_envelope, seal
+
+log = logging.getLogger(__name__)
+CONTROL_TOPIC = "ctl"
+
+
+class ReliableParams(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    history: int = Field(20000, ge=1, description="sent messages kept for resending")
+    nack_interval_s: float = Field(0.5, ge=0)
+    heartbeat_interval_s: float = Field(1.0, ge=0)
+    max_nack: int = Field(256, ge=1, description="sequence numbers asked for in one NACK")
+    max_gap: int = Field(100000, ge=1)
+
+
+@dataclass
+class _Peer:
+    floor: int  # every number from `start` to floor has been seen
+    above: set[int] = field(default_factory=set)
+    announced: int = 0
+    start: int = 0
+
+    def begins_at(self, first: int) -> None:
+        """The sender's incarnation began at ``first``: numbers before our first contact are missing."""
+        if first < self.start:
+            self.above |= set(range(self.start, self.floor + 1))
+            self.floor, self.start = first - 1, first
+            while self.floor + 1 in self.above:
+                self.floor += 1
+                self.above.discard(self.floor)
+
+    def seen(self, seq: int) -> bool:
+        return self.start <= seq <= self.floor or seq in self.above
+
+    def add(self, seq: int) -> None:
+        self.above.add(seq)
+        while self.floor + 1 in self.above:
+            self.floor += 1
+            self.above.discard(self.floor)
+
+    def missing(self, limit: int) -> list[int]:
+        top = max([self.announced, *self.above]) if (self.above or self.announced) else self.floor
+        out = [s for s in range(self.floor + 1, top + 1) if s not in self.above]
+        return out[:limit]
+
+
+def _pack_nack(addressee: str, seqs: list[int]) -> bytes:
+    a = addressee.encode()
+    return bytes([len(a)]) + a + struct.pack(f"<{len(seqs)}Q", *seqs)
+
+
+def _unpack_nack(payload: bytes) -> tuple[str, list[int]]:
+    n = payload[0]
+    rest = payload[1 + n :]
+    if len(rest) % 8:
+        raise ValueError("NACK payload is not a list of u64")
+    return payload[1 : 1 + n].decode(), list(struct.unpack(f"<{len(rest) // 8}Q", rest))
+
+
+class ReliableEndpoint:
+    """One robot's end: ``raw_send(topic, bytes)`` puts bytes on the transport; ``deliver(envelope)``
+    receives each new DATA envelope once."""
+
+    def __init__(self, name: str, key: bytes, raw_send: Callable[[str, bytes], None],
+                 deliver: Callable[[Envelope], None], params: ReliableParams = ReliableParams(),
+                 first_seq: int | None = None):
+        self.name, self.key, self.raw_send, self.deliver, self.p = name, key, raw_send, deliver, params
+        self.seq = int(time.time() * 1000) << 20 if first_seq is None else first_seq
+        self.first_seq = self.seq + 1
+        self.history: OrderedDict[int, bytes] = OrderedDict()
+        self.peers: dict[str, _Peer] = {}
+        self.counts: Counter[str] = Counter()
+        self._last_nack = self._last_beat = 0.0
+
+    # -- sending -------------------------------------------------------------------------------------
+    def send(self, topic: str, payload: bytes) -> int:
+        self.seq += 1
+        data = seal(Envelope(EnvKind.DATA, self.name, self.seq, time.time(), topic, payload), self.key)
+        self.history[self.seq] = data
+        while len(self.history) > self.p.history:
+            self.history.popitem(last=False)
+        self.raw_send(topic, data)
+        self.counts["sent"] += 1
+        return self.seq
+
+    def _control(self, kind: EnvKind, payload: bytes) -> None:
+        self.raw_send(CONTROL_TOPIC, seal(Envelope(kind, self.name, 0, time.time(), CONTROL_TOPIC, payload), self.key))
+
+    def tick(self, now: float | None = None) -> None:
+        """Ask for gaps and announce our latest number, each at its interval."""
+        now = time.monotonic() if now is None else now
+        if now - self._last_nack >= self.p.nack_interval_s:
+            self._last_nack = now
+            for sender, peer in self.peers.items():
+                gaps = peer.missing(self.p.max_nack)
+                if gaps:
+                    self._control(EnvKind.NACK, _pack_nack(sender, gaps))
+                    self.counts["nack_sent"] += 1
+                    self.counts["nack_seqs"] += len(gaps)
+        if now - self._last_beat >= self.p.heartbeat_interval_s and self.history:
+            self._last_beat = now
+            self._control(EnvKind.HEARTBEAT, struct.pack("<QQ", self.first_seq, self.seq))
+
+    # -- receiving -----------------------------------------------------------------------------------
+    def on_raw(self, data: bytes) -> None:
+        try:
+            env = open_envelope(data, self.key)
+        except EnvelopeError as e:
+            self.counts[type(e).__name__] += 1
+            log.warning("%s: dropped an envelope: %s", self.name, e)
+            return
+        if env.sender == self.name:
+            return
+        try:
+            if env.kind is EnvKind.DATA:
+                self._data(env)
+            elif env.kind is EnvKind.NACK:
+                addressee, seqs = _unpack_nack(env.payload)
+                if addressee == self.name:
+                    self._resend(seqs)
+            elif env.kind is EnvKind.HEARTBEAT:
+                first, latest = struct.unpack("<QQ", env.payload)
+                peer = self._peer(env.sender, latest)
+                peer.announced = max(peer.announced, latest)
+                peer.begins_at(first)
+        except (ValueError, IndexError, struct.error, UnicodeDecodeError) as e:
+            self.counts["Malformed"] += 1
+            log.warning("%s: dropped a control message from %s: %s", self.name, env.sender, e)
+
+    def _peer(self, sender: str, seq: int) -> _Peer:
+        peer = self.peers.get(sender)
+        if peer is None or seq - max(peer.floor, peer.announced, *peer.above) > self.p.max_gap:
+            peer = self.peers[sender] = _Peer(floor=seq - 1, start=seq)  # first contact or a new incarnation
+        return peer
+
+    def _data(self, env: Envelope) -> None:
+        peer = self._peer(env.sender, env.seq)
+        if peer.seen(env.seq):
+            self.counts["duplicate"] += 1
+            return
+        if env.seq < peer.start:  # older than our first contact (reordered): it begins earlier
+            peer.begins_at(env.seq)
+        peer.add(env.seq)
+        self.counts["delivered"] += 1
+        self.deliver(env)
+
+    def _resend(self, seqs: list[int]) -> None:
+        for s in seqs:
+            data = self.history.get(s)
+            if data is not None:
+                topic = open_envelope(data, self.key).topic
+                self.raw_send(topic, data)
+                self.counts["resent"] += 1
+
+
+def peers_state(endpoint: ReliableEndpoint) -> dict:
+    """What an endpoint has seen of each sender, as plain JSON-able data (for a checkpoint)."""
+    return {name: {"floor": p.floor, "above": sorted(p.above), "announced": p.announced, "start": p.start}
+            for name, p in endpoint.peers.items()}
+
+
+def restore_peers(endpoint: ReliableEndpoint, state: dict) -> None:
+    for name, d in state.items():
+        endpoint.peers[name] = _Peer(int(d["floor"]), set(int(v) for v in d["above"]), int(d["announced"]),
+                                     int(d["start"]))

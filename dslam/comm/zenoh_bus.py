@@ -1,0 +1,131 @@
+"""The bus over Zenoh: one robot's end of a peer-to-peer team, no router, no multicast.
+
+Each robot opens a Zenoh session in peer mode that listens on its own endpoints and connects to its
+peers' (``comm.zenoh.listen`` / ``connect``, e.g. ``tcp/127.0.0.1:7447``). Every message goes out on
+key expression ``<team>/<robot>/<topic>`` inside the authenticated envelope of
+:mod:`dslam.comm.envelope`, through :class:`~dslam.comm.reliable.ReliableEndpoint` (sequence numbers,
+duplicates dropped, losses asked for again). Zenoh delivers on its own threads; received bytes wait in
+a queue until :meth:`ZenohBus.step`, so the robot's code runs on one thread, as in one process.
+
+For tests and measurements on loopback the sending side can drop messages and take links down, with
+the in-process bus's :class:`~dslam.comm.inprocess.LinkParams` (drops and outages apply on the robot's
+own clock; resent messages go through the same loss).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import queue
+import time
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from dslam.comm.bus import Bus, BusStats, Callback, Record, Status
+from dslam.comm.envelope import Envelope
+from dslam.comm.inprocess import LinkParams
+from dslam.comm.reliable import CONTROL_TOPIC, ReliableEndpoint, ReliableParams
+
+log = logging.getLogger(__name__)
+
+
+class ZenohParams(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    team: str = Field("dslam", pattern=r"^[A-Za-z0-9_-]{1,32}$", description="first chunk of every key expression")
+    listen: list[str] = Field(default_factory=list, description="endpoints this robot listens on")
+    connect: list[str] = Field(default_factory=list, description="peers' endpoints")
+    reliable: ReliableParams = ReliableParams()
+    link: LinkParams = LinkParams()  # simulated loss on the sending side, for tests and measurements
+    links: dict[str, LinkParams] = Field(default_factory=dict, description="per sending robot, overrides `link`")
+    seed: int = 0
+
+
+def _session(p: ZenohParams):
+    import zenoh
+
+    c = zenoh.Config()
+    c.insert_json5("mode", json.dumps("peer"))
+    c.insert_json5("listen/endpoints", json.dumps(p.listen))
+    c.insert_json5("connect/endpoints", json.dumps(p.connect))
+    c.insert_json5("scouting/multicast/enabled", "false")
+    return zenoh.open(c)
+
+
+class ZenohBus(Bus):
+    def __init__(self, robot: str, params: ZenohParams, key: bytes):
+        self.robot, self.p = robot, params
+        self._stats = BusStats()
+        self._rx: queue.Queue[bytes] = queue.Queue()
+        self._subs: dict[str, list[Callback]] = {}
+        self._rng = np.random.default_rng(params.seed)
+        self.latency_s: list[float] = []
+        self.now = 0.0
+        self.session = _session(params)
+        self._publishers: dict[str, object] = {}
+        self.endpoint = ReliableEndpoint(robot, key, self._put, self._deliver, params.reliable)
+        self._declared = {CONTROL_TOPIC}
+        self._zsubs = [self.session.declare_subscriber(f"{params.team}/*/{CONTROL_TOPIC}", self._on_sample)]
+
+    # -- transport -----------------------------------------------------------------------------------
+    def _on_sample(self, sample) -> None:  # Zenoh's thread
+        self._rx.put(sample.payload.to_bytes())
+
+    def _put(self, topic: str, data: bytes) -> None:
+        link = self.p.links.get(self.robot, self.p.link)
+        if link.down(self.now) or (link.drop_probability and self._rng.random() < link.drop_probability):
+            self.endpoint.counts["dropped_by_link"] += 1
+            return
+        pub = self._publishers.get(topic)
+        if pub is None:
+            pub = self._publishers[topic] = self.session.declare_publisher(f"{self.p.team}/{self.robot}/{topic}")
+        pub.put(data)
+
+    def _deliver(self, env: Envelope) -> None:
+        self.latency_s.append(max(0.0, time.time() - env.stamp))
+        self._stats.records.append(Record(env.seq, env.topic, env.sender, self.robot, len(env.payload), env.stamp,
+                                          time.time(), Status.DELIVERED))
+        for cb in self._subs.get(env.topic, []):
+            cb(env.sender, env.payload, self.now)
+
+    # -- the Bus interface ---------------------------------------------------------------------------
+    def subscribe(self, robot: str, topic: str, callback: Callback) -> None:
+        if robot != self.robot:
+            raise ValueError(f"this bus belongs to {self.robot}, not {robot}")
+        self._subs.setdefault(topic, []).append(callback)
+        if topic not in self._declared:
+            self._declared.add(topic)
+            self._zsubs.append(self.session.declare_subscriber(f"{self.p.team}/*/{topic}", self._on_sample))
+
+    def publish(self, sender: str, topic: str, payload: bytes, t: float) -> None:
+        if not isinstance(payload, (bytes, bytearray)):
+            raise TypeError("the bus carries bytes only")
+        self.now = max(self.now, t)
+        seq = self.endpoint.send(topic, bytes(payload))
+        self._stats.records.append(Record(seq, topic, sender, "*", len(payload), time.time(), None, Status.PENDING))
+
+    def step(self, t: float) -> None:
+        """Deliver what has arrived, and ask for / announce sequence numbers."""
+        self.now = max(self.now, t)
+        self.endpoint.tick()
+        while True:
+            try:
+                data = self._rx.get_nowait()
+            except queue.Empty:
+                break
+            self.endpoint.on_raw(data)
+
+    def linger(self, seconds: float, t: float, speed: float = 1.0) -> None:
+        """Keep delivering and recovering for ``seconds`` of wall time after the robot's last frame at
+        data time ``t``; the clock runs on (at ``speed``), so an outage can end meanwhile."""
+        start = time.monotonic()
+        while (elapsed := time.monotonic() - start) < seconds:
+            self.step(t + elapsed * speed)
+            time.sleep(0.02)
+
+    @property
+    def stats(self) -> BusStats:
+        return self._stats
+
+    def close(self) -> None:
+        self.session.close()

@@ -1,0 +1,112 @@
+"""Robots as separate processes over Zenoh on loopback (each test starts real processes)."""
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("zenoh")
+
+from dslam.net.launcher import run_team  # noqa: E402
+from tests.helpers import TINY_ROUTE, TINY_SENSOR, TINY_WORLD  # noqa: E402
+
+
+def _config(tmp_path, robots, port, linger_s=3.0, **comm):
+    tree = {
+        "name": "tiny_net",
+        "dataset": {"kind": "sim", "sim": {"trajectory": "procedural", "route": TINY_ROUTE.model_dump(mode="json"),
+                                           "sensor": TINY_SENSOR.model_dump(), "world": TINY_WORLD.model_dump(mode="json"),
+                                           "traffic_enabled": False}},
+        "robots": robots,
+        "mapping": {"enabled": False},
+        "eval": {"plot": False},
+        "comm": {"net": {"pace": "realtime", "speed": 2.0, "linger_s": linger_s, "base_port": port, "timeout_s": 300},
+                 "zenoh": {"team": "tiny", "reliable": {"nack_interval_s": 0.2, "heartbeat_interval_s": 0.2}}, **comm},
+    }
+    p = tmp_path / "tiny_net.yaml"
+    p.write_text(yaml.safe_dump(tree))
+    return p
+
+
+@pytest.fixture(autouse=True)
+def team_key(monkeypatch):
+    monkeypatch.setenv("DSLAM_TEAM_KEY", "a-team-key-for-the-tests")
+
+
+def test_two_robot_processes_exchange_submaps_and_find_loops(tmp_path):
+    cfg = _config(tmp_path, [{"name": "r0", "start": 0, "stop": 60}, {"name": "r1", "start": 60, "stop": 120}], 28100)
+    s = run_team(cfg, tmp_path / "out")
+    assert s["exit_codes"] == {"r0": 0, "r1": 0}, (tmp_path / "out" / "r1.log").read_text()[-2000:]
+    r0, r1 = s["robots"]["r0"], s["robots"]["r1"]
+    assert r1["submaps_received"]["r0"] == r0["keyframes"] and r0["submaps_received"]["r1"] == r1["keyframes"]
+    assert r1["loops_in_backend"] >= 1 and r1["in_shared_frame"] and "ate_joint_rmse_m" in r1
+    assert r1["bus"].get("BadSignature", 0) == 0 and r1["latency_ms"]["median"] < 1000
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["robots"]["r0"]["frames"] == 60
+
+
+def test_three_processes_with_loss_recover_every_submap(tmp_path):
+    robots = [{"name": "a", "start": 0, "stop": 40}, {"name": "b", "start": 40, "stop": 80},
+              {"name": "c", "start": 80, "stop": 120, "reverse": True}]
+    cfg = _config(tmp_path, robots, 28200)
+    s = run_team(cfg, tmp_path / "out", ["comm.zenoh.link.drop_probability=0.3"])
+    assert all(c == 0 for c in s["exit_codes"].values())
+    rs = s["robots"]
+    for me in "abc":
+        for peer in "abc":
+            if peer != me:
+                assert rs[me]["submaps_received"][peer] == rs[peer]["keyframes"], (me, peer)
+    assert sum(r["bus"].get("resent", 0) for r in rs.values()) > 0
+    assert sum(r["bus"].get("dropped_by_link", 0) for r in rs.values()) > 0
+    assert np.isfinite(rs["a"]["ate_rmse_m"])
+
+
+def test_a_zenoh_run_agrees_with_the_in_process_run(tmp_path):
+    from dslam.config import load_config
+    from dslam.pipeline import Pipeline
+
+    cfg_path = _config(tmp_path, [{"name": "r0", "start": 0, "stop": 60}, {"name": "r1", "start": 60, "stop": 120}],
+                       28300)
+    net = run_team(cfg_path, tmp_path / "net")
+    local = Pipeline(load_config(cfg_path), tmp_path / "local").run()
+    for name in ("r0", "r1"):
+        a, b = net["robots"][name], local["robots"][name]
+        assert a["loops_accepted"] == b["loops_accepted"] and a["loops_in_backend"] >= 1, name
+        assert abs(a["ate_rmse_m"] - b["ate_rmse_m"]) <= 0.1 * b["ate_rmse_m"] + 1e-3, (a["ate_rmse_m"], b["ate_rmse_m"])
+
+
+def test_a_killed_robot_resumes_from_its_checkpoint_and_rejoins(tmp_path):
+    import os
+    import subprocess
+    import time
+
+    from dslam.net.launcher import collect, robot_command
+
+    # r0 lingers long enough to be there when r1 comes back (a peer that has gone cannot resend)
+    cfg = _config(tmp_path, [{"name": "r0", "start": 0, "stop": 60}, {"name": "r1", "start": 60, "stop": 120}], 28400,
+                  linger_s=12.0)
+    out = tmp_path / "out"
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    logs = {n: open(tmp_path / f"{n}.log", "w") for n in ("r0", "r1", "r1b")}
+    start = lambda name, k, extra=(): subprocess.Popen(  # noqa: E731
+        robot_command(cfg, name, out / name, [], k, 28400) + list(extra), stdout=logs[name if not extra else "r1b"],
+        stderr=subprocess.STDOUT, env=env)
+    r0, r1 = start("r0", 0), start("r1", 1)
+    state = out / "r1" / "checkpoint" / "state.json"
+    end = time.monotonic() + 60
+    while time.monotonic() < end and not (state.exists() and json.loads(state.read_text())["next_frame"] > 25):
+        time.sleep(0.1)
+    r1.kill()  # SIGKILL: no clean-up, no summary
+    r1.wait()
+    assert not (out / "r1" / "summary.json").exists()
+    time.sleep(1.0)  # r0 carries on alone meanwhile
+    r1b = start("r1", 1, ["--resume"])
+    assert r1b.wait(timeout=120) == 0 and r0.wait(timeout=120) == 0, (tmp_path / "r1b.log").read_text()[-3000:]
+    for f in logs.values():
+        f.close()
+    s = collect(out, ["r0", "r1"], {"r0": 0, "r1": 0}, 0.0)
+    a, b = s["robots"]["r0"], s["robots"]["r1"]
+    assert b["frames"] == 60 and b["submaps_received"]["r0"] == a["keyframes"]  # nothing of r0's is missing
+    assert a["submaps_received"]["r1"] >= b["keyframes"] - 1
+    assert b["loops_in_backend"] >= 1 and b["in_shared_frame"] and b["ate_rmse_m"] < 0.5
+    assert "resumed at frame" in (tmp_path / "r1b.log").read_text() or b["keyframes"] > 3
