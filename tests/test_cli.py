@@ -22,7 +22,8 @@ def _tiny_config(tmp_path):
     return p
 
 
-@pytest.mark.parametrize("args", [[], ["run"], ["demo"], ["config"], ["sim"], ["sim", "export"], ["sim", "bench"]])
+@pytest.mark.parametrize("args", [[], ["run"], ["demo"], ["config"], ["sim"], ["sim", "export"], ["sim", "bench"],
+                                  ["merge-grids"], ["robot"], ["team"]])
 def test_every_command_has_help(args):
     r = runner.invoke(app, args + ["--help"])
     assert r.exit_code == 0 and "Usage" in r.output

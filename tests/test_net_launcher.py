@@ -110,3 +110,19 @@ def test_a_killed_robot_resumes_from_its_checkpoint_and_rejoins(tmp_path):
     assert a["submaps_received"]["r1"] >= b["keyframes"] - 1
     assert b["loops_in_backend"] >= 1 and b["in_shared_frame"] and b["ate_rmse_m"] < 0.5
     assert "resumed at frame" in (tmp_path / "r1b.log").read_text() or b["keyframes"] > 3
+
+
+def test_a_missing_team_key_or_robot_is_a_clear_error(tmp_path, monkeypatch):
+    from dslam.comm.envelope import team_key
+    from dslam.config import load_config
+    from dslam.errors import ConfigError
+    from dslam.net.robot_process import run_robot
+
+    monkeypatch.delenv("DSLAM_TEAM_KEY")
+    with pytest.raises(ConfigError, match="no team key"):
+        team_key(None, "DSLAM_TEAM_KEY")
+    with pytest.raises(ConfigError, match="at least 16"):
+        team_key("short", None)
+    cfg = load_config(_config(tmp_path, [{"name": "r0", "start": 0, "stop": 10}], 28500))
+    with pytest.raises(ConfigError, match="not in the config"):
+        run_robot(cfg, "r9", tmp_path / "x")

@@ -78,8 +78,14 @@ class ZenohBus(Bus):
             return
         pub = self._publishers.get(topic)
         if pub is None:
-            pub = self._publishers[topic] = self.session.declare_publisher(f"{self.p.team}/{self.robot}/{topic}")
+            import zenoh
+
+            # block rather than drop under congestion: a burst of resent submaps must not be thrown away
+            pub = self._publishers[topic] = self.session.declare_publisher(
+                f"{self.p.team}/{self.robot}/{topic}", congestion_control=zenoh.CongestionControl.BLOCK,
+                reliability=zenoh.Reliability.RELIABLE)
         pub.put(data)
+        self.endpoint.counts["wire_bytes"] += len(data)
 
     def _deliver(self, env: Envelope) -> None:
         self.latency_s.append(max(0.0, time.time() - env.stamp))

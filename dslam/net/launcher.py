@@ -77,17 +77,18 @@ def collect(out: Path, names: list[str], codes: dict, wall_s: float) -> dict:
 
 def team_table(summary: dict) -> str:
     rows = ["| robot | exit | frames | keyframes | submaps received | loops in graph | ATE own [m] | ATE joint [m] "
-            "| latency median [ms] | bytes sent | CPU share | dropped: bad signature / duplicate / malformed |",
-            "|" + "---|" * 12]
+            "| latency median [ms] | bytes on the wire | resent | CPU share | dropped: bad signature / duplicate / malformed |",
+            "|" + "---|" * 13]
     for name, r in summary["robots"].items():
         if "error" in r:
-            rows.append(f"| {name} | {summary['exit_codes'].get(name)} | {r['error']} |" + " |" * 9)
+            rows.append(f"| {name} | {summary['exit_codes'].get(name)} | {r['error']} |" + " |" * 10)
             continue
         b = r.get("bus", {})
         fmt = lambda v, d=3: "n/a" if v is None else (f"{v:.{d}f}" if isinstance(v, float) else str(v))  # noqa: E731
         rows.append(f"| {name} | {summary['exit_codes'].get(name)} | {r['frames']} | {r['keyframes']} | "
                     f"{r['submaps_received_total']} | {r['loops_in_backend']} | {fmt(r.get('ate_rmse_m'))} | "
-                    f"{fmt(r.get('ate_joint_rmse_m'))} | {fmt(r['latency_ms']['median'], 1)} | {r['bytes_sent']} | "
+                    f"{fmt(r.get('ate_joint_rmse_m'))} | {fmt(r['latency_ms']['median'], 1)} | {b.get('wire_bytes', 0)} | "
+                    f"{b.get('resent', 0)} | "
                     f"{fmt(r['cpu_share'], 2)} | {b.get('BadSignature', 0)} / {b.get('duplicate', 0)} / "
                     f"{b.get('Malformed', 0)} |")
     return "\n".join(rows) + f"\n\nWall time of the team: {summary['wall_s']:.1f} s.\n"
