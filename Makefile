@@ -3,6 +3,7 @@
 #   make demo DATA=path       ... on a KITTI poses file or a KITTI odometry folder you name
 #   make test                 the test suite
 #   make bench                the simulator and odometry benchmarks of experiments/
+#   make experiments          every paper table and figure dslam reproduces, then experiments/RESULTS.md
 
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV   := .venv
@@ -12,7 +13,7 @@ OUT    ?= results
 DATA   ?=
 SUDO   := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
-.PHONY: setup demo test bench clean system-deps
+.PHONY: setup demo test bench experiments clean system-deps
 
 setup: $(STAMP)
 
@@ -40,6 +41,11 @@ test: setup
 
 bench: setup
 	$(BIN)/python experiments/bench_sim.py --out experiments/results/bench_sim.md
+
+# every table and figure of the papers that dslam reproduces, then experiments/RESULTS.md (hours on 2 cores;
+# finished runs are cached in results/experiments and reused)
+experiments: setup
+	$(BIN)/python experiments/results_page.py --run
 
 clean:
 	rm -rf $(VENV) results .pytest_cache

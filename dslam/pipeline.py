@@ -23,7 +23,7 @@ from dslam.eval.joint import joint_ate, shared_frame_tracks
 from dslam.eval.loops import evaluate_loops
 from dslam.eval.map_summary import map_summary, write_map_exports
 from dslam.eval.metrics import evaluate_trajectory
-from dslam.eval.place import pcm_outlier_test, recall_offline
+from dslam.eval.place import pcm_outlier_test, pr_data, recall_offline
 from dslam.eval.plots import plot_map_growth, plot_shared, plot_step_times, plot_trajectories
 from dslam.eval.summary import robots_table, team_table, write_summary
 from dslam.eval.trajectory_io import write_trajectory
@@ -140,6 +140,8 @@ class Pipeline:
             loops = evaluate_loops(self.team)
             loops["recall_at_1_offline"] = recall_offline(self.team, base=self.cfg.loops)
             loops["pcm_outlier_test"] = pcm_outlier_test(self.team, ratio=0.3)
+            if self.cfg.eval.pr_data:
+                loops["pr"] = pr_data(self.team, base=self.cfg.loops)
             self.summary["loops"] = loops
 
     # 6. trajectories, plot, table
@@ -153,6 +155,11 @@ class Pipeline:
                 write_trajectory(self.out / "trajectories" / f"{name}_gt", gt, view.times)
                 aligned = np.array(self.summary["robots"][name]["T_gt_est"])[None] @ est
             tracks[name] = (aligned, gt)
+        est_s, _, gt_s = shared_frame_tracks(self.team)
+        times = {v.spec.name: v.times for v in self.views}
+        for name in est_s:  # both robots in the shared frame (r0's odometry frame), for experiments
+            write_trajectory(self.out / "trajectories" / f"{name}_shared_est", est_s[name], times[name])
+            write_trajectory(self.out / "trajectories" / f"{name}_shared_gt", gt_s[name], times[name])
         if self.cfg.eval.plot:
             plot_trajectories(self.out / "plots" / "trajectories.png", tracks, f"{self.cfg.name}: each robot's frame")
             est, _, gt = shared_frame_tracks(self.team)

@@ -162,6 +162,7 @@ class BackendConfig(Strict):
 class EvalConfig(Strict):
     rpe_segments_m: list[float] = Field(default_factory=lambda: [100.0 * k for k in range(1, 9)], min_length=1)
     plot: bool = True
+    pr_data: bool = Field(False, description="store every received submap's best descriptor match (PR curves)")
 
 
 class DslamConfig(Strict):

@@ -86,3 +86,52 @@ def pcm_outlier_test(team, ratio: float = 0.3, seed: int = 0, tp_trans_m: float 
             true_kept += sum(1 for v in kept if is_true[v])
     return {"ratio": ratio, "true_loops": true_total, "injected": injected, "outliers_accepted": outliers_kept,
             "true_kept_share": true_kept / true_total if true_total else None}
+
+
+def pr_data(team, revisit_m: float = 5.0, base: LoopParams = LoopParams()) -> dict:
+    """Per descriptor, every received submap's best match in the robot's own keyframes by descriptor
+    score alone: ``score``, ``true`` (the match is within ``revisit_m`` of the query's place) and
+    ``revisit`` (the query has a revisit at all). Precision-recall curves follow by sweeping a threshold."""
+    views = {v.spec.name: v for v in team.views}
+    out = {}
+    for desc_kind in PlaceDescriptor:
+        params = base.model_copy(update={"descriptor": desc_kind})
+        rec = make_recognizer(desc_kind.value, params.ring, params.scan_context)
+        rows = {"score": [], "true": [], "revisit": []}
+        for robot in team.robots:
+            det = robot.loops
+            if det is None or views[robot.name].gt_world is None:
+                continue
+            own_gt = {kf.id: views[robot.name].gt_world[kf.frame_index][:2, 3] for kf in robot.keyframes}
+            db = DescriptorDB(rec)
+            for k, grid in det.own_grids.items():
+                db.add(k, rec.describe(grid))
+            own_xy = np.array([own_gt[k] for k in own_gt])
+            for peer, grids in det.peer_grids.items():
+                peer_robot = next(r for r in team.robots if r.name == peer)
+                peer_gt = {kf.id: views[peer].gt_world[kf.frame_index][:2, 3] for kf in peer_robot.keyframes}
+                for j, grid in grids.items():
+                    matches = db.query(rec.describe(grid), 1)
+                    if not matches:
+                        continue
+                    m = matches[0]
+                    rows["score"].append(float(m.score))
+                    rows["true"].append(bool(np.linalg.norm(own_gt[m.key] - peer_gt[j]) < revisit_m))
+                    rows["revisit"].append(bool(np.linalg.norm(own_xy - peer_gt[j], axis=1).min() < revisit_m))
+        out[desc_kind.value] = rows
+    return out
+
+
+def pr_curve(rows: dict, thresholds: np.ndarray | None = None) -> dict:
+    """Precision and recall against the score threshold, from :func:`pr_data` rows."""
+    s, t, r = (np.asarray(rows[k]) for k in ("score", "true", "revisit"))
+    if thresholds is None:
+        thresholds = np.unique(s)[::-1] if len(s) else np.zeros(0)
+    prec, rec = [], []
+    n_rev = max(int(r.sum()), 1)
+    for thr in thresholds:
+        sel = s >= thr
+        tp = int((sel & t).sum())
+        prec.append(tp / max(int(sel.sum()), 1))
+        rec.append(tp / n_rev)
+    return {"threshold": list(map(float, thresholds)), "precision": prec, "recall": rec}

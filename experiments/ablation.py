@@ -1,0 +1,83 @@
+"""Table 1 and Figure 3 of Han et al. 2024: sliding-window optimisation on/off x 2.5D/2D submaps.
+
+    python experiments/ablation.py [--config configs/kitti08_2robots.yaml] [--data KITTI_ROOT]
+
+"Off" is the paper's "traditional global optimizer" (``backend: global``); "2D" sends the 2D occupancy
+submaps instead of the 2.5D height grids. Per condition: mapping error on five landmark pairs (r0's map)
+and its mean, per-robot localisation error (joint-frame ATE) and mean, loops accepted and false, next to
+the paper's row. Writes ``ablation.md`` and ``ablation.png`` (both robots in the shared frame).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import numpy as np  # noqa: E402
+from common import RESULTS, RUNS, Condition, command_line, data_overrides, fmt, run_conditions  # noqa: E402
+from plots import shared_frame_panels  # noqa: E402
+
+CONDITIONS = [  # (name, sliding window, 2.5D, the paper's row: mapping AE, localisation AE)
+    ("global_2d", False, False, "0.31 / 4.84"),
+    ("sw_2d", True, False, "0.15 / 2.18"),
+    ("global_25d", False, True, "0.13 / 1.22"),
+    ("sw_25d", True, True, "0.08 / 0.57"),
+]
+
+
+def conditions(config: Path, extra: list[str]) -> list[Condition]:
+    out = []
+    for name, sw, d25, _ in CONDITIONS:
+        o = [f"backend.kind={'sliding_window' if sw else 'global'}", f"comm.send=[{'2.5d' if d25 else '2d'}]"]
+        out.append(Condition(name, config, o + extra))
+    return out
+
+
+def table(summaries: dict, command: str) -> str:
+    rows = [f"# Ablation (Table 1 of Han et al. 2024)\n\n`{command}`\n",
+            "| SWO | 2.5D | landmark pairs 1-5 [m] | mapping AE [m] | localisation per robot [m] | localisation AE [m] "
+            "| loops accepted / false | paper: mapping AE / localisation AE [m] |", "|" + "---|" * 8]
+    for name, sw, d25, paper in CONDITIONS:
+        s = summaries.get(name)
+        if s is None:
+            continue
+        ref = next(iter(s["robots"]))
+        lm = s.get("map", {}).get(ref, {}).get("landmarks", {})
+        pairs = " / ".join(fmt(p["error_m"]) for p in lm.get("pairs", [])) or "n/a"
+        ates = {n: r.get("ate_joint_rmse_m") for n, r in s["robots"].items()}
+        known = [v for v in ates.values() if v is not None]
+        loops = s.get("loops", {})
+        rows.append(f"| {'yes' if sw else 'no'} | {'yes' if d25 else 'no (2D)'} | {pairs} | {fmt(lm.get('mean_error_m'))} | "
+                    + ", ".join(f"{n} {fmt(v)}" for n, v in ates.items()) + f" | {fmt(np.mean(known) if known else None)} | "
+                    f"{loops.get('accepted', 'n/a')} / {loops.get('false_positive', 'n/a')} | {paper} |")
+    rows.append("\nThe paper's rows are on real KITTI-08 with three robots; ours on the config named above, "
+                "localisation error being the joint-frame ATE. ![](ablation.png)\n")
+    return "\n".join(rows)
+
+
+def plot(root: Path, path: Path) -> None:
+    shared_frame_panels({f"SWO {'on' if sw else 'off'}, {'2.5D' if d25 else '2D'}": root / name
+                         for name, sw, d25, _ in CONDITIONS}, path)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", type=Path, default=Path("configs/kitti08_2robots.yaml"))
+    ap.add_argument("--data", type=Path, help="a real KITTI odometry folder instead of the simulator")
+    ap.add_argument("--set", dest="overrides", action="append", default=[])
+    ap.add_argument("--runs", type=Path, default=RUNS / "ablation")
+    ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument("--workers", type=int)
+    a = ap.parse_args(argv)
+    summaries = run_conditions(conditions(a.config, data_overrides(a.data) + a.overrides), a.runs, a.workers)
+    a.out.mkdir(parents=True, exist_ok=True)
+    (a.out / "ablation.md").write_text(table(summaries, command_line()))
+    plot(a.runs, a.out / "ablation.png")
+    print((a.out / "ablation.md").read_text())
+
+
+if __name__ == "__main__":
+    main()

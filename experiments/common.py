@@ -1,0 +1,86 @@
+"""What every experiment script shares: conditions run in parallel as pipelines, cached by their resolved
+config, on the simulator or (``--data``) a real KITTI download; summaries read back, never retyped."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "experiments" / "results"
+RUNS = ROOT / "results" / "experiments"
+
+
+@dataclass
+class Condition:
+    name: str  # folder name and label
+    config: Path
+    overrides: list[str] = field(default_factory=list)
+
+
+def data_overrides(data: Path | None, sequence: str = "08") -> list[str]:
+    """Run on a real KITTI odometry download instead of the simulator."""
+    if data is None:
+        return []
+    return ["dataset.kind=kitti", f"dataset.kitti.root={Path(data).resolve()}", f"dataset.kitti.sequence='{sequence}'",
+            "odometry.data.deskew=true"]
+
+
+def _resolved(c: Condition) -> dict:
+    from dslam.config import load_config
+
+    return load_config(c.config, c.overrides).model_dump(mode="json")
+
+
+def _run(c_out) -> dict:
+    c, out = c_out
+    from dslam.config import load_config
+    from dslam.pipeline import Pipeline
+
+    return Pipeline(load_config(c.config, c.overrides), out).run()
+
+
+def cached(c: Condition, root: Path) -> dict | None:
+    """The summary of an earlier run of exactly this resolved config, if there is one."""
+    out = root / c.name
+    if not (out / "summary.json").exists() or not (out / "resolved.json").exists():
+        return None
+    if json.loads((out / "resolved.json").read_text()) != _resolved(c):
+        return None
+    return json.loads((out / "summary.json").read_text())
+
+
+def run_conditions(conditions: list[Condition], root: Path = RUNS, workers: int | None = None) -> dict[str, dict]:
+    """Run every condition (cached ones are read back) on ``workers`` processes; summaries by name."""
+    from rich.progress import track
+
+    root.mkdir(parents=True, exist_ok=True)
+    out, todo = {}, []
+    for c in conditions:
+        s = cached(c, root)
+        if s is not None:
+            out[c.name] = s
+        else:
+            todo.append(c)
+    if todo:
+        with ProcessPoolExecutor(max_workers=workers or min(len(todo), os.cpu_count() or 1)) as pool:
+            jobs = [(c, root / c.name) for c in todo]
+            for c, s in zip(todo, track(pool.map(_run, jobs), total=len(jobs), description="conditions")):
+                (root / c.name / "resolved.json").write_text(json.dumps(_resolved(c)))
+                out[c.name] = s
+    return out
+
+
+def command_line() -> str:
+    return " ".join(["python", str(Path(sys.argv[0]).relative_to(ROOT) if Path(sys.argv[0]).is_absolute() else sys.argv[0])]
+                    + sys.argv[1:])
+
+
+def fmt(v, digits: int = 2) -> str:
+    return "n/a" if v is None else f"{v:.{digits}f}"

@@ -1,0 +1,64 @@
+"""The KITTI-08 comparison of Han et al. 2024 with a DiSCo-SLAM-like configuration: Scan Context instead
+of RING and a global optimiser instead of the sliding window, against the proposed method.
+
+    python experiments/disco.py [--config configs/kitti08_2robots.yaml] [--data KITTI_ROOT]
+
+Writes ``disco.md`` (per-robot joint-frame ATE of both, the paper's figures beside) and ``disco.png``
+(both methods' trajectories in the shared frame). The proposed run is the ablation's ``sw_25d``
+condition and is shared with it through the cache.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from common import RESULTS, RUNS, Condition, command_line, data_overrides, fmt, run_conditions  # noqa: E402
+from plots import shared_frame_panels  # noqa: E402
+
+PAPER = {"sw_25d": ["3.0", "3.98"], "disco": ["4.21", "8.68"]}
+LABEL = {"sw_25d": "proposed (RING, sliding window)", "disco": "DiSCo-SLAM-like (Scan Context, global)"}
+
+
+def conditions(config: Path, extra: list[str]) -> list[Condition]:
+    return [Condition("sw_25d", config, ["backend.kind=sliding_window", "comm.send=[2.5d]"] + extra),
+            Condition("disco", config, ["backend.kind=global", "comm.send=[2.5d]", "loops.descriptor=scan_context"]
+                      + extra)]
+
+
+def table(summaries: dict, command: str) -> str:
+    rows = [f"# KITTI-08: proposed against a DiSCo-SLAM-like configuration\n\n`{command}`\n",
+            "| method | ATE joint per robot [m] | loops accepted / false | paper (real KITTI-08) per robot [m] |",
+            "|---|---|---|---|"]
+    for name in ("sw_25d", "disco"):
+        s = summaries.get(name)
+        if s is None:
+            continue
+        ates = ", ".join(f"{n} {fmt(r.get('ate_joint_rmse_m'))}" for n, r in s["robots"].items())
+        loops = s.get("loops", {})
+        rows.append(f"| {LABEL[name]} | {ates} | {loops.get('accepted', 'n/a')} / {loops.get('false_positive', 'n/a')} | "
+                    f"{' / '.join(PAPER[name])} |")
+    return "\n".join(rows) + "\n\n![](disco.png)\n"
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", type=Path, default=Path("configs/kitti08_2robots.yaml"))
+    ap.add_argument("--data", type=Path)
+    ap.add_argument("--set", dest="overrides", action="append", default=[])
+    ap.add_argument("--runs", type=Path, default=RUNS / "ablation")
+    ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument("--workers", type=int)
+    a = ap.parse_args(argv)
+    summaries = run_conditions(conditions(a.config, data_overrides(a.data) + a.overrides), a.runs, a.workers)
+    a.out.mkdir(parents=True, exist_ok=True)
+    (a.out / "disco.md").write_text(table(summaries, command_line()))
+    shared_frame_panels({LABEL[n]: a.runs / n for n in ("sw_25d", "disco")}, a.out / "disco.png")
+    print((a.out / "disco.md").read_text())
+
+
+if __name__ == "__main__":
+    main()

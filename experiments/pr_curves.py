@@ -1,0 +1,75 @@
+"""Precision-recall of RING and Scan Context on the inter-robot queries (every submap a robot received,
+matched by descriptor score alone against all its keyframes; a true match lies within 5 m).
+
+    python experiments/pr_curves.py [--config configs/kitti08_2robots.yaml]
+
+Writes ``pr_curves.md`` (area under each curve, best F1) and ``pr_curves.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import numpy as np  # noqa: E402
+from common import RESULTS, RUNS, Condition, command_line, data_overrides, run_conditions  # noqa: E402
+
+from dslam.eval.place import pr_curve  # noqa: E402
+
+
+def curves(summary: dict) -> dict:
+    return {k: pr_curve(rows) for k, rows in summary["loops"]["pr"].items()}
+
+
+def table(summary: dict, command: str) -> str:
+    rows = [f"# Place recognition: precision-recall\n\n`{command}`\n",
+            "| descriptor | queries | with a revisit | area under PR | best F1 (precision, recall) |", "|---|---|---|---|---|"]
+    for k, c in curves(summary).items():
+        data = summary["loops"]["pr"][k]
+        p, r = np.array(c["precision"]), np.array(c["recall"])
+        auc = float(np.trapezoid(p, r)) if len(r) > 1 else 0.0
+        f1 = 2 * p * r / np.maximum(p + r, 1e-12)
+        i = int(np.argmax(f1)) if len(f1) else 0
+        rows.append(f"| {k} | {len(data['score'])} | {sum(data['revisit'])} | {auc:.3f} | "
+                    f"{f1[i]:.3f} ({p[i]:.3f}, {r[i]:.3f}) |" if len(f1) else f"| {k} | 0 | 0 | n/a | n/a |")
+    return "\n".join(rows) + "\n\n![](pr_curves.png)\n"
+
+
+def plot(summary: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 5))
+    for k, c in curves(summary).items():
+        ax.plot(c["recall"], c["precision"], label=k)
+    ax.set(xlabel="recall", ylabel="precision", xlim=(0, 1), ylim=(0, 1.02), title="inter-robot queries")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", type=Path, default=Path("configs/kitti08_2robots.yaml"))
+    ap.add_argument("--data", type=Path)
+    ap.add_argument("--set", dest="overrides", action="append", default=[])
+    ap.add_argument("--runs", type=Path, default=RUNS / "pr")
+    ap.add_argument("--out", type=Path, default=RESULTS)
+    a = ap.parse_args(argv)
+    cond = Condition("pr", a.config, ["eval.pr_data=true"] + data_overrides(a.data) + a.overrides)
+    summary = run_conditions([cond], a.runs, 1)["pr"]
+    a.out.mkdir(parents=True, exist_ok=True)
+    (a.out / "pr_curves.md").write_text(table(summary, command_line()))
+    plot(summary, a.out / "pr_curves.png")
+    print((a.out / "pr_curves.md").read_text())
+
+
+if __name__ == "__main__":
+    main()

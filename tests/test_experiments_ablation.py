@@ -1,0 +1,26 @@
+"""The ablation script runs its four conditions end to end on a tiny simulated input."""
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
+
+import ablation  # noqa: E402
+
+from tests.test_cli import _tiny_config  # noqa: E402
+
+
+def test_ablation_on_a_tiny_input(tmp_path):
+    cfg = _tiny_config(tmp_path)
+    argv = ["--config", str(cfg), "--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "res"), "--workers", "2",
+            "--set", "robots.1.start=60", "--set", "robots.1.stop=120", "--set", "robots.1.reverse=false",
+            "--set", "dataset.sim.traffic_enabled=false"]
+    ablation.main(argv)
+    text = (tmp_path / "res" / "ablation.md").read_text()
+    rows = [line for line in text.splitlines() if line.startswith(("| yes |", "| no |"))]
+    assert len(rows) == 4 and "0.08 / 0.57" in text and all("r0 " in r for r in rows)
+    assert (tmp_path / "res" / "ablation.png").stat().st_size > 1000
+    # the numbers come from the runs' summaries: a second call reuses them from the cache
+    before = (tmp_path / "runs" / "sw_25d" / "summary.json").stat().st_mtime
+    ablation.main(argv)
+    assert (tmp_path / "runs" / "sw_25d" / "summary.json").stat().st_mtime == before

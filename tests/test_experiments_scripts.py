@@ -1,0 +1,64 @@
+"""The DiSCo comparison, bandwidth and PR-curve scripts run end to end on a tiny simulated input; their
+tables are read from the runs' summaries."""
+
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
+
+import bandwidth  # noqa: E402
+import disco  # noqa: E402
+import pr_curves  # noqa: E402
+
+from tests.test_cli import _tiny_config  # noqa: E402
+
+TINY = ["--set", "robots.1.start=60", "--set", "robots.1.stop=120", "--set", "robots.1.reverse=false",
+        "--set", "dataset.sim.traffic_enabled=false", "--set", "mapping.enabled=false"]
+
+
+def test_disco_and_bandwidth_on_a_tiny_input(tmp_path):
+    cfg, runs, res = _tiny_config(tmp_path), tmp_path / "runs", tmp_path / "res"
+    disco.main(["--config", str(cfg), "--runs", str(runs), "--out", str(res), "--workers", "2"] + TINY)
+    text = (res / "disco.md").read_text()
+    assert "DiSCo-SLAM-like" in text and "4.21 / 8.68" in text and (res / "disco.png").stat().st_size > 1000
+    s = json.loads((runs / "disco" / "summary.json").read_text())
+    assert f"r0 {s['robots']['r0']['ate_joint_rmse_m']:.2f}" in text  # read from the run, never typed in
+    bandwidth.main(["--run", str(runs / "sw_25d"), "--out", str(res)])
+    assert "| 2.5D |" in (res / "bandwidth.md").read_text() and (res / "bandwidth.png").exists()
+
+
+def test_pr_curves_on_a_tiny_input(tmp_path):
+    cfg = _tiny_config(tmp_path)
+    pr_curves.main(["--config", str(cfg), "--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "res")] + TINY)
+    text = (tmp_path / "res" / "pr_curves.md").read_text()
+    assert "| ring |" in text and "| scan_context |" in text
+    assert (tmp_path / "res" / "pr_curves.png").stat().st_size > 1000
+
+
+def test_repeatability_and_splits_on_a_tiny_input(tmp_path):
+    import repeatability
+    import splits
+
+    cfg, res = _tiny_config(tmp_path), tmp_path / "res"
+    repeatability.main(["--config", str(cfg), "--lengths", "50,60", "--seeds", "0", "--r1-start", "60",
+                        "--runs", str(tmp_path / "r"), "--out", str(res), "--workers", "2",
+                        "--set", "robots.1.reverse=false", "--set", "dataset.sim.traffic_enabled=false"])
+    text = (res / "repeatability.md").read_text()
+    assert "| len50_seed0 |" in text and "95 % confidence interval" in text
+    splits.main(["--config", str(cfg), "--frames", "0:60", "--runs", str(tmp_path / "s"), "--out", str(res),
+                 "--set", "dataset.sim.traffic_enabled=false"])
+    assert "| r1 |" in (res / "splits.md").read_text()
+
+
+def test_the_results_page_gathers_the_tables(tmp_path, monkeypatch):
+    import results_page
+
+    monkeypatch.setattr(results_page, "RESULTS", tmp_path)
+    monkeypatch.setattr(results_page, "ROOT", tmp_path)
+    (tmp_path / "experiments").mkdir()
+    (tmp_path / "ablation.md").write_text("# Ablation\n\n| a |\n|---|\n| 1 |\n\n![](ablation.png)\n")
+    (tmp_path / "timings.json").write_text('{"ablation.md": {"seconds": 120.0}}')
+    text = results_page.page()
+    assert "## Ablation" in text and "](results/ablation.png)" in text and "2.0 min" in text
+    assert "not run yet" in text  # the others
