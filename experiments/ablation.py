@@ -10,14 +10,13 @@ the paper's row. Writes ``ablation.md`` and ``ablation.png`` (both robots in the
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-from common import RESULTS, RUNS, Condition, command_line, data_overrides, fmt, run_conditions  # noqa: E402
+from common import Condition, command_line, extra, fmt, parser, publish, run_conditions  # noqa: E402
 from plots import shared_frame_panels  # noqa: E402
 
 CONDITIONS = [  # (name, sliding window, 2.5D, the paper's row: mapping AE, localisation AE)
@@ -64,20 +63,10 @@ def plot(root: Path, path: Path) -> None:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--config", type=Path, default=Path("configs/kitti08_2robots.yaml"))
-    ap.add_argument("--data", type=Path, help="a real KITTI odometry folder instead of the simulator")
-    ap.add_argument("--set", dest="overrides", action="append", default=[])
-    ap.add_argument("--runs", type=Path, default=RUNS / "ablation")
-    ap.add_argument("--out", type=Path, default=RESULTS)
-    ap.add_argument("--workers", type=int)
-    a = ap.parse_args(argv)
-    summaries = run_conditions(conditions(a.config, data_overrides(a.data) + a.overrides), a.runs, a.workers)
-    a.out.mkdir(parents=True, exist_ok=True)
-    (a.out / "ablation.md").write_text(table(summaries, command_line()))
+    a = parser(__doc__, "ablation").parse_args(argv)
+    summaries = run_conditions(conditions(a.config, extra(a)), a.runs, a.workers)
+    publish(a.out, "ablation", table(summaries, command_line()))
     plot(a.runs, a.out / "ablation.png")
-    print((a.out / "ablation.md").read_text())
-
 
 if __name__ == "__main__":
     main()

@@ -16,7 +16,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import RESULTS, RUNS, Condition, command_line, run_conditions  # noqa: E402
+from common import RESULTS, RUNS, Condition, command_line, publish, run_conditions  # noqa: E402
 
 PAPER = {"3d": "1.30 MB", "2.5d": "71.99 KB", "2d": "70.18 KB"}
 
@@ -59,10 +59,8 @@ def main(argv=None) -> None:
     else:
         cond = Condition("sw_25d", a.config, ["backend.kind=sliding_window", "comm.send=[2.5d]"])
         summary = run_conditions([cond], RUNS / "ablation")["sw_25d"]
-    a.out.mkdir(parents=True, exist_ok=True)
-    (a.out / "bandwidth.md").write_text(table(summary, command_line()))
+    publish(a.out, "bandwidth", table(summary, command_line()))
     plot(summary, a.out / "bandwidth.png")
-    print((a.out / "bandwidth.md").read_text())
 
 
 if __name__ == "__main__":

@@ -84,3 +84,29 @@ def command_line() -> str:
 
 def fmt(v, digits: int = 2) -> str:
     return "n/a" if v is None else f"{v:.{digits}f}"
+
+
+def parser(doc: str, runs: str, config: str = "configs/kitti08_2robots.yaml"):
+    """The options every condition-running script takes."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("--config", type=Path, default=Path(config))
+    ap.add_argument("--data", type=Path, help="a real KITTI odometry folder instead of the simulator")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], help="dotted.key=value")
+    ap.add_argument("--runs", type=Path, default=RUNS / runs, help="where the runs are kept (and cached)")
+    ap.add_argument("--out", type=Path, default=RESULTS, help="where the tables and figures go")
+    ap.add_argument("--workers", type=int)
+    return ap
+
+
+def extra(a) -> list[str]:
+    """Overrides from ``--data`` and ``--set``."""
+    return data_overrides(a.data) + a.overrides
+
+
+def publish(out: Path, name: str, text: str) -> None:
+    """Write ``<out>/<name>.md`` and echo it."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{name}.md").write_text(text)
+    print(text)

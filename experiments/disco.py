@@ -10,13 +10,12 @@ condition and is shared with it through the cache.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import RESULTS, RUNS, Condition, command_line, data_overrides, fmt, run_conditions  # noqa: E402
+from common import Condition, command_line, extra, fmt, parser, publish, run_conditions  # noqa: E402
 from plots import shared_frame_panels  # noqa: E402
 
 PAPER = {"sw_25d": ["3.0", "3.98"], "disco": ["4.21", "8.68"]}
@@ -45,20 +44,10 @@ def table(summaries: dict, command: str) -> str:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--config", type=Path, default=Path("configs/kitti08_2robots.yaml"))
-    ap.add_argument("--data", type=Path)
-    ap.add_argument("--set", dest="overrides", action="append", default=[])
-    ap.add_argument("--runs", type=Path, default=RUNS / "ablation")
-    ap.add_argument("--out", type=Path, default=RESULTS)
-    ap.add_argument("--workers", type=int)
-    a = ap.parse_args(argv)
-    summaries = run_conditions(conditions(a.config, data_overrides(a.data) + a.overrides), a.runs, a.workers)
-    a.out.mkdir(parents=True, exist_ok=True)
-    (a.out / "disco.md").write_text(table(summaries, command_line()))
+    a = parser(__doc__, "ablation").parse_args(argv)
+    summaries = run_conditions(conditions(a.config, extra(a)), a.runs, a.workers)
+    publish(a.out, "disco", table(summaries, command_line()))
     shared_frame_panels({LABEL[n]: a.runs / n for n in ("sw_25d", "disco")}, a.out / "disco.png")
-    print((a.out / "disco.md").read_text())
-
 
 if __name__ == "__main__":
     main()

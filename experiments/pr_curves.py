@@ -8,14 +8,13 @@ Writes ``pr_curves.md`` (area under each curve, best F1) and ``pr_curves.png``.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-from common import RESULTS, RUNS, Condition, command_line, data_overrides, run_conditions  # noqa: E402
+from common import Condition, command_line, extra, parser, publish, run_conditions  # noqa: E402
 
 from dslam.eval.place import pr_curve  # noqa: E402
 
@@ -56,20 +55,10 @@ def plot(summary: dict, path: Path) -> None:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--config", type=Path, default=Path("configs/kitti08_2robots.yaml"))
-    ap.add_argument("--data", type=Path)
-    ap.add_argument("--set", dest="overrides", action="append", default=[])
-    ap.add_argument("--runs", type=Path, default=RUNS / "pr")
-    ap.add_argument("--out", type=Path, default=RESULTS)
-    a = ap.parse_args(argv)
-    cond = Condition("pr", a.config, ["eval.pr_data=true"] + data_overrides(a.data) + a.overrides)
-    summary = run_conditions([cond], a.runs, 1)["pr"]
-    a.out.mkdir(parents=True, exist_ok=True)
-    (a.out / "pr_curves.md").write_text(table(summary, command_line()))
+    a = parser(__doc__, "pr").parse_args(argv)
+    summary = run_conditions([Condition("pr", a.config, ["eval.pr_data=true"] + extra(a))], a.runs, 1)["pr"]
+    publish(a.out, "pr_curves", table(summary, command_line()))
     plot(summary, a.out / "pr_curves.png")
-    print((a.out / "pr_curves.md").read_text())
-
 
 if __name__ == "__main__":
     main()

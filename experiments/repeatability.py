@@ -9,14 +9,13 @@ over r0's streets); each seed rebuilds the simulated city differently. Writes ``
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-from common import RESULTS, RUNS, Condition, command_line, data_overrides, run_conditions  # noqa: E402
+from common import Condition, command_line, extra, parser, publish, run_conditions  # noqa: E402
 from scipy import stats  # noqa: E402
 
 PAPER = "mean 0.5497 m, variance 0.0237, 95 % CI [0.4396, 0.6597] (10 segments x 3 robots)"
@@ -50,24 +49,15 @@ def table(summaries: dict, command: str) -> str:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--config", type=Path, default=Path("configs/kitti08_2robots.yaml"))
-    ap.add_argument("--data", type=Path)
+    ap = parser(__doc__, "repeatability")
     ap.add_argument("--lengths", default="300,400,500")
     ap.add_argument("--seeds", default="0,1")
     ap.add_argument("--r1-start", type=int, default=1600)
-    ap.add_argument("--set", dest="overrides", action="append", default=[])
-    ap.add_argument("--runs", type=Path, default=RUNS / "repeatability")
-    ap.add_argument("--out", type=Path, default=RESULTS)
-    ap.add_argument("--workers", type=int)
     a = ap.parse_args(argv)
     conds = conditions(a.config, [int(x) for x in a.lengths.split(",")], [int(x) for x in a.seeds.split(",")],
-                       a.r1_start, ["eval.plot=false", "mapping.enabled=false"] + data_overrides(a.data) + a.overrides)
+                       a.r1_start, ["eval.plot=false", "mapping.enabled=false"] + extra(a))
     summaries = run_conditions(conds, a.runs, a.workers)
-    a.out.mkdir(parents=True, exist_ok=True)
-    (a.out / "repeatability.md").write_text(table({c.name: summaries[c.name] for c in conds}, command_line()))
-    print((a.out / "repeatability.md").read_text())
-
+    publish(a.out, "repeatability", table({c.name: summaries[c.name] for c in conds}, command_line()))
 
 if __name__ == "__main__":
     main()

@@ -9,13 +9,12 @@ sequences would be two worlds that never meet, and that case is not reproduced. 
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import RESULTS, RUNS, Condition, command_line, data_overrides, fmt, run_conditions  # noqa: E402
+from common import Condition, command_line, extra, fmt, parser, publish, run_conditions  # noqa: E402
 
 
 def table(s: dict, frames: str, command: str) -> str:
@@ -28,24 +27,15 @@ def table(s: dict, frames: str, command: str) -> str:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--config", type=Path, default=Path("configs/kitti08_2robots.yaml"))
-    ap.add_argument("--data", type=Path)
+    ap = parser(__doc__, "splits")
     ap.add_argument("--frames", default="0:800")
-    ap.add_argument("--set", dest="overrides", action="append", default=[])
-    ap.add_argument("--runs", type=Path, default=RUNS / "splits")
-    ap.add_argument("--out", type=Path, default=RESULTS)
     a = ap.parse_args(argv)
     start, stop = (int(x) for x in a.frames.split(":"))
     cond = Condition(f"fwd_bwd_{start}_{stop}", a.config,
                      [f"robots.0.start={start}", f"robots.0.stop={stop}", f"robots.1.start={start}",
-                      f"robots.1.stop={stop}", "robots.1.reverse=true", "mapping.enabled=false"]
-                     + data_overrides(a.data) + a.overrides)
+                      f"robots.1.stop={stop}", "robots.1.reverse=true", "mapping.enabled=false"] + extra(a))
     s = run_conditions([cond], a.runs, 1)[cond.name]
-    a.out.mkdir(parents=True, exist_ok=True)
-    (a.out / "splits.md").write_text(table(s, a.frames, command_line()))
-    print((a.out / "splits.md").read_text())
-
+    publish(a.out, "splits", table(s, a.frames, command_line()))
 
 if __name__ == "__main__":
     main()
