@@ -47,13 +47,15 @@ def table(summaries: dict, command: str) -> str:
         lm = s.get("map", {}).get(ref, {}).get("landmarks", {})
         pairs = " / ".join(fmt(p["error_m"]) for p in lm.get("pairs", [])) or "n/a"
         ates = {n: r.get("ate_joint_rmse_m") for n, r in s["robots"].items()}
-        known = [v for v in ates.values() if v is not None]
+        known = [v for v in ates.values() if v is not None] if all(v is not None for v in ates.values()) else []
         loops = s.get("loops", {})
         rows.append(f"| {'yes' if sw else 'no'} | {'yes' if d25 else 'no (2D)'} | {pairs} | {fmt(lm.get('mean_error_m'))} | "
                     + ", ".join(f"{n} {fmt(v)}" for n, v in ates.items()) + f" | {fmt(np.mean(known) if known else None)} | "
                     f"{loops.get('accepted', 'n/a')} / {loops.get('false_positive', 'n/a')} | {paper} |")
     rows.append("\nThe paper's rows are on real KITTI-08 with three robots; ours on the config named above, "
-                "localisation error being the joint-frame ATE. ![](ablation.png)\n")
+                "localisation error being the joint-frame ATE. \"n/a\": the robot never joined the shared frame (no "
+                "loop of its own accepted), so the team has no joint result; the landmark pairs of such a run "
+                "measure the reference robot's map alone. ![](ablation.png)\n")
     return "\n".join(rows)
 
 

@@ -51,9 +51,16 @@ def cached(c: Condition, root: Path) -> dict | None:
     out = root / c.name
     if not (out / "summary.json").exists() or not (out / "resolved.json").exists():
         return None
-    if json.loads((out / "resolved.json").read_text()) != _resolved(c):
+    if not _same(json.loads((out / "resolved.json").read_text()), _resolved(c)):
         return None
     return json.loads((out / "summary.json").read_text())
+
+
+def _same(stored, new) -> bool:
+    """Equal configs, where a key the stored one lacks (an option added since, at its default) is ignored."""
+    if isinstance(stored, dict) and isinstance(new, dict):
+        return all(k in new and _same(v, new[k]) for k, v in stored.items())
+    return stored == new
 
 
 def run_conditions(conditions: list[Condition], root: Path = RUNS, workers: int | None = None) -> dict[str, dict]:

@@ -1,5 +1,6 @@
 """Precision-recall of RING and Scan Context on the inter-robot queries (every submap a robot received,
-matched by descriptor score alone against all its keyframes; a true match lies within 5 m).
+answered as the detector answers, top-k by descriptor score then alignment, against all the robot's
+keyframes; a true answer lies within 5 m; the curve sweeps the score threshold).
 
     python experiments/pr_curves.py [--config configs/kitti08_2robots.yaml]
 

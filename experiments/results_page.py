@@ -47,12 +47,13 @@ def page() -> str:
            "experiment first). Each section is the experiment's own table, written by its script from the runs' "
            "`summary.json` files; the command that produced it heads the section. Times are on the 2-core machine "
            "(a section without a time was produced outside `make experiments`, by the command it names).\n",
-           "| experiment | reproduces | time |", "|---|---|---|"]
+           "| experiment | reproduces | time | how it was run |", "|---|---|---|---|"]
     for name, what, _ in EXPERIMENTS:
         t = timings.get(name, {}).get("seconds")
         present = (RESULTS / name).exists()
+        note = timings.get(name, {}).get("note", "")
         out.append(f"| [{name}](#{name.replace('.', '')}) | {what} | "
-                   f"{'not run yet' if not present else ('n/a' if t is None else f'{t / 60:.1f} min')} |")
+                   f"{'not run yet' if not present else ('n/a' if t is None else f'{t / 60:.1f} min')} | {note} |")
     for name, what, _ in EXPERIMENTS:
         f = RESULTS / name
         if not f.exists():

@@ -89,13 +89,15 @@ def pcm_outlier_test(team, ratio: float = 0.3, seed: int = 0, tp_trans_m: float 
 
 
 def pr_data(team, revisit_m: float = 5.0, base: LoopParams = LoopParams()) -> dict:
-    """Per descriptor, every received submap's best match in the robot's own keyframes by descriptor
-    score alone: ``score``, ``true`` (the match is within ``revisit_m`` of the query's place) and
-    ``revisit`` (the query has a revisit at all). Precision-recall curves follow by sweeping a threshold."""
+    """Per descriptor, every received submap's answer among the robot's own keyframes as the detector
+    gives it (top-k by descriptor score, then RING's alignment check; any score admitted): ``score`` of
+    the answer (-1 without one), ``true`` (it lies within ``revisit_m`` of the query's place) and
+    ``revisit`` (the query has a revisit at all). Sweeping a threshold on the score gives precision and
+    recall as the online detector's ``min_score`` would."""
     views = {v.spec.name: v for v in team.views}
     out = {}
     for desc_kind in PlaceDescriptor:
-        params = base.model_copy(update={"descriptor": desc_kind})
+        params = base.model_copy(update={"descriptor": desc_kind, "min_score": -1.0})
         rec = make_recognizer(desc_kind.value, params.ring, params.scan_context)
         rows = {"score": [], "true": [], "revisit": []}
         for robot in team.robots:
@@ -111,12 +113,10 @@ def pr_data(team, revisit_m: float = 5.0, base: LoopParams = LoopParams()) -> di
                 peer_robot = next(r for r in team.robots if r.name == peer)
                 peer_gt = {kf.id: views[peer].gt_world[kf.frame_index][:2, 3] for kf in peer_robot.keyframes}
                 for j, grid in grids.items():
-                    matches = db.query(rec.describe(grid), 1)
-                    if not matches:
-                        continue
-                    m = matches[0]
-                    rows["score"].append(float(m.score))
-                    rows["true"].append(bool(np.linalg.norm(own_gt[m.key] - peer_gt[j]) < revisit_m))
+                    found = best_match(rec, db, rec.describe(grid), params)
+                    m = found[0] if found is not None else None
+                    rows["score"].append(float(m.score) if m is not None else -1.0)
+                    rows["true"].append(m is not None and bool(np.linalg.norm(own_gt[m.key] - peer_gt[j]) < revisit_m))
                     rows["revisit"].append(bool(np.linalg.norm(own_xy - peer_gt[j], axis=1).min() < revisit_m))
         out[desc_kind.value] = rows
     return out
