@@ -5,7 +5,7 @@ from dslam.frontend.submaps import height_grid
 from dslam.geometry import make_T
 from dslam.mapping.dynamic import MotionFilter, MotionFilterParams
 from dslam.mapping.rangeimage import RangeImage
-from dslam.maps.heightgrid import GridParams
+from dslam.maps.heightgrid import GridParams, height_above_ground
 from tests.helpers import box_mesh, scan_meshes, street_scene
 
 
@@ -21,7 +21,7 @@ def _drive(frames=40):
         done += mf.add_scan(i, T, pts)
         kf = sel.offer(i, 0.1 * i, T, pts, labels)
         if kf is not None:
-            mf.add_keyframe(kf, height_grid(sel.keyframes, GridParams())[0])
+            mf.add_keyframe(kf, height_above_ground(height_grid(sel.keyframes, GridParams())[0], kf.cloud))
     return done + mf.finish()
 
 

@@ -27,7 +27,6 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from dslam.geometry import inv, transform_points
 from dslam.mapping.rangeimage import RangeImage, RangeImageParams
-from dslam.maps.heightgrid import HeightGrid
 
 
 class MotionFilterParams(BaseModel):
@@ -54,14 +53,6 @@ class _Pending:
     above_ground: np.ndarray  # (N,) bool: may be called dynamic
 
 
-def height_above_ground(grid: HeightGrid, points: np.ndarray) -> np.ndarray:
-    """(N,) height of each point (keyframe frame) over the grid's local ground; +inf outside the grid."""
-    ix, iy, inside = grid.cell_of(points[:, :2])
-    out = np.full(len(points), np.inf)
-    out[inside] = points[inside, 2] - grid.ground[iy[inside], ix[inside]]
-    return out
-
-
 class MotionFilter:
     """Feed every scan (:meth:`add_scan`) and every keyframe (:meth:`add_keyframe`); decided keyframes
     get ``kf.dynamic`` (N,) bool and are returned by the call that decides them."""
@@ -79,9 +70,10 @@ class MotionFilter:
         ready = [q for q in self._pending if q.kf.frame_index + self.p.window_frames <= index]
         return [self._decide(q) for q in ready]
 
-    def add_keyframe(self, kf, grid: HeightGrid) -> None:
-        above = height_above_ground(grid, kf.cloud) > self.p.min_height_m if grid.ground is not None else \
-            np.ones(len(kf.cloud), bool)
+    def add_keyframe(self, kf, heights: np.ndarray | None) -> None:
+        """A keyframe, with its points' heights above the local ground (None: no ground known, every point
+        may be called dynamic; see :func:`dslam.maps.heightgrid.height_above_ground`)."""
+        above = heights > self.p.min_height_m if heights is not None else np.ones(len(kf.cloud), bool)
         self._pending.append(_Pending(kf, above))
 
     def finish(self) -> list:

@@ -39,6 +39,7 @@ class GlobalMapParams(BaseModel):
 @dataclass
 class Anchor:
     points: np.ndarray  # (N, 3) float32, keyframe frame
+    kept: np.ndarray  # (M,) bool over the points as given to GlobalMap.add: those within range
     T_shared_kf: np.ndarray | None = None  # None until the anchor's place in the shared frame is known
     labels: np.ndarray | None = None
     removed: np.ndarray | None = None  # (N,) bool
@@ -57,7 +58,7 @@ class GlobalMap:
             labels: np.ndarray | None = None) -> Anchor:
         """A keyframe's points (keyframe frame, metres), within ``max_range_m`` of its origin."""
         keep = np.linalg.norm(points, axis=1) <= self.p.max_range_m
-        a = Anchor(np.asarray(points[keep], np.float32), None, None if labels is None else labels[keep])
+        a = Anchor(np.asarray(points[keep], np.float32), keep, None, None if labels is None else labels[keep])
         a.removed = np.zeros(len(a.points), bool)
         self.anchors[key] = a
         if T_shared_kf is not None:

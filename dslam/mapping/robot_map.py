@@ -14,10 +14,10 @@ import logging
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from dslam.mapping.dynamic import MotionFilter, MotionFilterParams, height_above_ground
+from dslam.mapping.dynamic import MotionFilter, MotionFilterParams
 from dslam.mapping.global_map import GlobalMap, GlobalMapParams
 from dslam.mapping.height_map import GlobalHeightMap, HeightRaster, cleared_by_others
-from dslam.maps.heightgrid import HeightGrid
+from dslam.maps.heightgrid import HeightGrid, height_above_ground
 
 log = logging.getLogger(__name__)
 
@@ -58,7 +58,7 @@ class RobotMap:
         self.points = GlobalMap(cfg.points)
         self.heights = GlobalHeightMap(cfg.height_cell_m)
         self._may_clear: dict[int, np.ndarray] = {}
-        self._grids: dict[int, HeightGrid] = {}
+        self._heights: dict[int, np.ndarray | None] = {}  # own keyframe points' heights above ground
         self._peer_poses: dict[tuple[str, int], np.ndarray] = {}  # peer keyframe poses, peer odometry frame
         self.raster: HeightRaster | None = None
 
@@ -70,9 +70,9 @@ class RobotMap:
 
     def on_keyframe(self, kf, grid: HeightGrid) -> None:
         self.heights.add((self.name, kf.id), grid)
-        self._grids[kf.id] = grid
+        h = self._heights[kf.id] = height_above_ground(grid, kf.cloud) if grid.ground is not None else None
         if self.cfg.motion_filter.enabled:
-            self.motion.add_keyframe(kf, grid)
+            self.motion.add_keyframe(kf, h)
         else:
             self._add_own(kf)
 
@@ -85,15 +85,14 @@ class RobotMap:
 
     def _add_own(self, kf) -> None:
         a = self.points.add((self.name, kf.id), kf.cloud, None, kf.labels)
-        in_range = np.linalg.norm(kf.cloud, axis=1) <= self.cfg.points.max_range_m
-        grid = self._grids[kf.id]
-        if grid.ground is not None:
-            h = height_above_ground(grid, kf.cloud[in_range])
+        h = self._heights.pop(kf.id)
+        if h is not None:
+            h = h[a.kept]
             self._may_clear[kf.id] = (h > self.cfg.clear_above_m) & (h < self.cfg.clear_below_m)
         else:
             self._may_clear[kf.id] = np.zeros(len(a.points), bool)  # no ground, no safe clearing
         if kf.dynamic is not None:
-            self.points.flag((self.name, kf.id), MOTION, kf.dynamic[in_range])
+            self.points.flag((self.name, kf.id), MOTION, kf.dynamic[a.kept])
 
     def finish(self) -> None:
         """End of the data: decide the keyframes still waiting for later scans."""

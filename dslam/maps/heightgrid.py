@@ -126,12 +126,21 @@ def _trace_free(grid: HeightGrid, points: np.ndarray, origin: np.ndarray, ground
     grid.free[iy[low], ix[low]] = True
 
 
-def heights_above_ground(grid: HeightGrid, points: np.ndarray) -> np.ndarray:
-    """Points (N, 3) of the keyframe with z replaced by the height above the grid's local ground
-    (points outside the grid are dropped)."""
+def height_above_ground(grid: HeightGrid, points: np.ndarray) -> np.ndarray:
+    """(N,) height of each point (keyframe frame) over the grid's local ground; +inf outside the grid."""
     if grid.ground is None:
         raise ValueError("this grid carries no ground (grids decoded from messages do not)")
     ix, iy, inside = grid.cell_of(points[:, :2])
+    out = np.full(len(points), np.inf)
+    out[inside] = points[inside, 2] - grid.ground[iy[inside], ix[inside]]
+    return out
+
+
+def heights_above_ground(grid: HeightGrid, points: np.ndarray) -> np.ndarray:
+    """Points (N, 3) of the keyframe with z replaced by the height above the grid's local ground
+    (points outside the grid are dropped)."""
+    h = height_above_ground(grid, points)
+    inside = np.isfinite(h)
     out = points[inside].copy()
-    out[:, 2] -= grid.ground[iy[inside], ix[inside]]
+    out[:, 2] = h[inside]
     return out
