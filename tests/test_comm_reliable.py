@@ -67,7 +67,7 @@ def test_bad_replayed_and_oversized_messages_are_dropped_and_counted():
     a, b, got = _pair(wire)
     a.send("submap", b"hello")
     wire.flush()
-    good = a.history[1001]
+    good = a.history[1001][1]
     b.on_raw(good)  # a replay
     forged = seal(Envelope(EnvKind.DATA, "a", 2000, 0.0, "submap", b"evil"), b"not-the-team-key-000000")
     b.on_raw(forged)

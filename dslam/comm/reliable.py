@@ -91,7 +91,7 @@ class ReliableEndpoint:
         self.name, self.key, self.raw_send, self.deliver, self.p = name, key, raw_send, deliver, params
         self.seq = int(time.time() * 1000) << 20 if first_seq is None else first_seq
         self.first_seq = self.seq + 1
-        self.history: OrderedDict[int, bytes] = OrderedDict()
+        self.history: OrderedDict[int, tuple[str, bytes]] = OrderedDict()  # seq -> (topic, sealed bytes)
         self.peers: dict[str, _Peer] = {}
         self.counts: Counter[str] = Counter()
         self._last_nack = self._last_beat = 0.0
@@ -100,7 +100,7 @@ class ReliableEndpoint:
     def send(self, topic: str, payload: bytes) -> int:
         self.seq += 1
         data = seal(Envelope(EnvKind.DATA, self.name, self.seq, time.time(), topic, payload), self.key)
-        self.history[self.seq] = data
+        self.history[self.seq] = (topic, data)
         while len(self.history) > self.p.history:
             self.history.popitem(last=False)
         self.raw_send(topic, data)
@@ -170,10 +170,9 @@ class ReliableEndpoint:
 
     def _resend(self, seqs: list[int]) -> None:
         for s in seqs:
-            data = self.history.get(s)
-            if data is not None:
-                topic = open_envelope(data, self.key).topic
-                self.raw_send(topic, data)
+            kept = self.history.get(s)
+            if kept is not None:
+                self.raw_send(*kept)
                 self.counts["resent"] += 1
 
 
