@@ -16,34 +16,40 @@ from dslam.loops.se2 import from_xyyaw, to_xyyaw
 from dslam.place.database import DescriptorDB, make_recognizer
 
 
-def recall_offline(team, revisit_m: float = 5.0, base: LoopParams = LoopParams()) -> dict:
+def _answers(team, rec, params: LoopParams, revisit_m: float, revisits_only: bool):
+    """Every submap a robot received, answered by ``best_match`` against the database of all its own
+    keyframes: yields (match or None, the answer lies within ``revisit_m`` of the query, the query has a
+    revisit). With ``revisits_only``, queries without a revisit are skipped."""
     views = {v.spec.name: v for v in team.views}
+    for robot in team.robots:
+        det = robot.loops
+        if det is None or views[robot.name].gt_world is None:
+            continue
+        own_gt = {kf.id: views[robot.name].gt_world[kf.frame_index][:2, 3] for kf in robot.keyframes}
+        db = DescriptorDB(rec)
+        for k, grid in det.own_grids.items():
+            db.add(k, rec.describe(grid))
+        own_xy = np.array([own_gt[k] for k in own_gt])
+        for peer, grids in det.peer_grids.items():
+            peer_robot = next(r for r in team.robots if r.name == peer)
+            peer_gt = {kf.id: views[peer].gt_world[kf.frame_index][:2, 3] for kf in peer_robot.keyframes}
+            for j, grid in grids.items():
+                revisit = bool(np.linalg.norm(own_xy - peer_gt[j], axis=1).min() < revisit_m)
+                if revisits_only and not revisit:
+                    continue
+                found = best_match(rec, db, rec.describe(grid), params)
+                m = found[0] if found is not None else None
+                yield m, m is not None and bool(np.linalg.norm(own_gt[m.key] - peer_gt[j]) < revisit_m), revisit
+
+
+def recall_offline(team, revisit_m: float = 5.0, base: LoopParams = LoopParams()) -> dict:
     out = {}
     for desc_kind in PlaceDescriptor:
         params = base.model_copy(update={"descriptor": desc_kind, "min_score": None})
         rec = make_recognizer(desc_kind.value, params.ring, params.scan_context)
-        hits = total = 0
-        for robot in team.robots:
-            det = robot.loops
-            if det is None:
-                continue
-            own_gt = {kf.id: views[robot.name].gt_world[kf.frame_index][:2, 3] for kf in robot.keyframes}
-            db = DescriptorDB(rec)
-            for k, grid in det.own_grids.items():
-                db.add(k, rec.describe(grid))
-            own_ids = np.array(list(own_gt))
-            own_xy = np.array([own_gt[k] for k in own_ids])
-            for peer, grids in det.peer_grids.items():
-                peer_robot = next(r for r in team.robots if r.name == peer)
-                peer_gt = {kf.id: views[peer].gt_world[kf.frame_index][:2, 3] for kf in peer_robot.keyframes}
-                for j, grid in grids.items():
-                    d = np.linalg.norm(own_xy - peer_gt[j], axis=1)
-                    if d.min() >= revisit_m:
-                        continue
-                    total += 1
-                    found = best_match(rec, db, rec.describe(grid), params)  # no verified answer: a miss
-                    hits += found is not None and np.linalg.norm(own_gt[found[0].key] - peer_gt[j]) < revisit_m
-        out[desc_kind.value] = {"recall_at_1": hits / total if total else None, "queries": total}
+        answers = [true for _, true, _ in _answers(team, rec, params, revisit_m, revisits_only=True)]
+        # no verified answer counts as a miss
+        out[desc_kind.value] = {"recall_at_1": float(np.mean(answers)) if answers else None, "queries": len(answers)}
     return out
 
 
@@ -94,30 +100,15 @@ def pr_data(team, revisit_m: float = 5.0, base: LoopParams = LoopParams()) -> di
     the answer (-1 without one), ``true`` (it lies within ``revisit_m`` of the query's place) and
     ``revisit`` (the query has a revisit at all). Sweeping a threshold on the score gives precision and
     recall as the online detector's ``min_score`` would."""
-    views = {v.spec.name: v for v in team.views}
     out = {}
     for desc_kind in PlaceDescriptor:
         params = base.model_copy(update={"descriptor": desc_kind, "min_score": -1.0})
         rec = make_recognizer(desc_kind.value, params.ring, params.scan_context)
         rows = {"score": [], "true": [], "revisit": []}
-        for robot in team.robots:
-            det = robot.loops
-            if det is None or views[robot.name].gt_world is None:
-                continue
-            own_gt = {kf.id: views[robot.name].gt_world[kf.frame_index][:2, 3] for kf in robot.keyframes}
-            db = DescriptorDB(rec)
-            for k, grid in det.own_grids.items():
-                db.add(k, rec.describe(grid))
-            own_xy = np.array([own_gt[k] for k in own_gt])
-            for peer, grids in det.peer_grids.items():
-                peer_robot = next(r for r in team.robots if r.name == peer)
-                peer_gt = {kf.id: views[peer].gt_world[kf.frame_index][:2, 3] for kf in peer_robot.keyframes}
-                for j, grid in grids.items():
-                    found = best_match(rec, db, rec.describe(grid), params)
-                    m = found[0] if found is not None else None
-                    rows["score"].append(float(m.score) if m is not None else -1.0)
-                    rows["true"].append(m is not None and bool(np.linalg.norm(own_gt[m.key] - peer_gt[j]) < revisit_m))
-                    rows["revisit"].append(bool(np.linalg.norm(own_xy - peer_gt[j], axis=1).min() < revisit_m))
+        for m, true, revisit in _answers(team, rec, params, revisit_m, revisits_only=False):
+            rows["score"].append(float(m.score) if m is not None else -1.0)
+            rows["true"].append(true)
+            rows["revisit"].append(revisit)
         out[desc_kind.value] = rows
     return out
 
