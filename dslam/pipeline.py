@@ -162,9 +162,8 @@ class Pipeline:
             write_trajectory(self.out / "trajectories" / f"{name}_shared_gt", gt_s[name], times[name])
         if self.cfg.eval.plot:
             plot_trajectories(self.out / "plots" / "trajectories.png", tracks, f"{self.cfg.name}: each robot's frame")
-            est, _, gt = shared_frame_tracks(self.team)
-            if est:
-                plot_shared(self.out / "plots" / "shared_frame.png", est, gt,
+            if est_s:
+                plot_shared(self.out / "plots" / "shared_frame.png", est_s, gt_s,
                             f"{self.cfg.name}: shared frame of {self.team.robots[0].reference}")
             if "backend_step_ms" in self.summary["timing"]:
                 plot_step_times(self.out / "plots" / "backend_step_ms.png", self.summary["timing"]["backend_step_ms"],

@@ -28,7 +28,7 @@ from merge_trials import make_trial  # noqa: E402
 from dslam.io.grid_files import read_grid  # noqa: E402
 from dslam.merge.grid import Cell, MapTransform  # noqa: E402
 from dslam.merge.methods import MergeParams, Refiner, estimate, refine  # noqa: E402
-from dslam.merge.objectives import acceptance_index, picture_distance  # noqa: E402
+from dslam.merge.objectives import acceptance_index, overlap_share, picture_distance  # noqa: E402
 from dslam.merge.search import SearchParams  # noqa: E402
 from dslam.merge.smm import SmmParams, Translation  # noqa: E402
 
@@ -52,7 +52,7 @@ def run_trial(args) -> list[dict]:
     seed, data, methods, ant_counts = args
     full = read_grid(data)
     tr = make_trial(full, np.random.default_rng(seed))
-    n_overlap = float(np.sum(acceptance_overlap(tr)))
+    n_overlap = common_occupied(tr, tr.truth)
     rows = []
     for method in methods:
         t0 = time.perf_counter()
@@ -75,22 +75,15 @@ def run_trial(args) -> list[dict]:
     return rows
 
 
-def acceptance_overlap(tr):
-    """Occupied cells of B landing on occupied cells of A at the true transform (Lee's N_overlap)."""
+def common_occupied(tr, T: MapTransform) -> float:
+    """Occupied cells of B landing on occupied cells of A under T (the numerator of Lee's eq. 7)."""
     occ = tr.b.points(Cell.OCCUPIED)
-    p = np.rint(tr.truth.apply(occ, tr.a.centre, tr.b.centre)).astype(int)
-    h, w = tr.a.shape
-    ok = (p[:, 0] >= 0) & (p[:, 0] < w) & (p[:, 1] >= 0) & (p[:, 1] < h)
-    return tr.a.cells[p[ok, 1], p[ok, 0]] == Cell.OCCUPIED
+    return overlap_share(tr.a, occ, T, tr.b.centre) * len(occ)
 
 
 def lee_accuracy(tr, T: MapTransform, n_overlap: float) -> float:
-    """Eq. 7 of ``000``: commonly occupied cells under T over those under the truth."""
-    occ = tr.b.points(Cell.OCCUPIED)
-    p = np.rint(T.apply(occ, tr.a.centre, tr.b.centre)).astype(int)
-    h, w = tr.a.shape
-    ok = (p[:, 0] >= 0) & (p[:, 0] < w) & (p[:, 1] >= 0) & (p[:, 1] < h)
-    return float(np.sum(tr.a.cells[p[ok, 1], p[ok, 0]] == Cell.OCCUPIED)) / max(n_overlap, 1.0)
+    """Eq. 7 of ``000``: commonly occupied cells under T over those under the truth (``n_overlap``)."""
+    return common_occupied(tr, T) / max(n_overlap, 1.0)
 
 
 def ap_hill(best: str) -> list[dict]:

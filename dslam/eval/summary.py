@@ -25,7 +25,7 @@ def write_summary(path: str | Path, summary: dict) -> Path:
     return path
 
 
-def _fmt(v: Any, digits: int = 3) -> str:
+def fmt(v: Any, digits: int = 3) -> str:
     if v is None or (isinstance(v, float) and math.isnan(v)):
         return "n/a"
     return f"{v:.{digits}f}" if isinstance(v, float) else str(v)
@@ -40,10 +40,10 @@ def robots_table(summary: dict) -> str:
         t = r.get("timing", {})
         st = t.get("stages_s", {})
         rows.append(
-            f"| {name} | {r['frames']} | {_fmt(r.get('length_m'), 1)} | {_fmt(r.get('ate_rmse_m'))} | "
-            f"{_fmt(r.get('ate_joint_rmse_m'))} | {_fmt(r.get('odometry_ate_joint_rmse_m'))} | "
-            f"{_fmt(r.get('rpe_trans_percent'))} | {_fmt(r.get('rpe_rot_deg_per_100m'))} | "
-            f"{_fmt(t.get('wall_s'), 1)} | {_fmt(st.get('odometry'), 1)} | {_fmt(st.get('scans'), 1)} |"
+            f"| {name} | {r['frames']} | {fmt(r.get('length_m'), 1)} | {fmt(r.get('ate_rmse_m'))} | "
+            f"{fmt(r.get('ate_joint_rmse_m'))} | {fmt(r.get('odometry_ate_joint_rmse_m'))} | "
+            f"{fmt(r.get('rpe_trans_percent'))} | {fmt(r.get('rpe_rot_deg_per_100m'))} | "
+            f"{fmt(t.get('wall_s'), 1)} | {fmt(st.get('odometry'), 1)} | {fmt(st.get('scans'), 1)} |"
         )
     return "\n".join(rows)
 
@@ -60,14 +60,14 @@ def team_table(summary: dict) -> str:
         t, lp, st = r.get("timing", {}), loops.get("per_robot", {}).get(name, {}), steps.get(name, {})
         sent = by_robot.get(name, {}).get("sent_bytes")
         rows.append(
-            f"| {name} | {_fmt(lp.get('candidates'))} | "
-            f"{_fmt(lp.get('accepted'))} | {_fmt(lp.get('false_positive'))} | {steps.get('kind', 'n/a')} | "
-            f"{_fmt(st.get('mean'), 2)} | {_fmt(st.get('p99'), 2)} | {_fmt(sent)} | {_fmt(t.get('compute_s'), 1)} | "
-            f"{_fmt(t.get('vs_odometry'), 2)} | {_fmt(t.get('real_time_factor'), 2)} |"
+            f"| {name} | {fmt(lp.get('candidates'))} | "
+            f"{fmt(lp.get('accepted'))} | {fmt(lp.get('false_positive'))} | {steps.get('kind', 'n/a')} | "
+            f"{fmt(st.get('mean'), 2)} | {fmt(st.get('p99'), 2)} | {fmt(sent)} | {fmt(t.get('compute_s'), 1)} | "
+            f"{fmt(t.get('vs_odometry'), 2)} | {fmt(t.get('real_time_factor'), 2)} |"
         )
     wall = summary.get("timing", {}).get("team_s")
-    rows.append(f"\nLoops over the team: {_fmt(loops.get('candidates'))} found, {_fmt(loops.get('accepted'))} "
-                f"accepted, {_fmt(loops.get('false_positive'))} false. Wall time of the robots: {_fmt(wall, 1)} s "
+    rows.append(f"\nLoops over the team: {fmt(loops.get('candidates'))} found, {fmt(loops.get('accepted'))} "
+                f"accepted, {fmt(loops.get('false_positive'))} false. Wall time of the robots: {fmt(wall, 1)} s "
                 "(all robots in one process, scan simulation included; compute excludes it). 'x odometry' is compute over KISS-ICP's own "
                 "time on the same scans in this run; 'x real time' is data duration over compute.")
     return "\n".join(rows)

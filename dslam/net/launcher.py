@@ -20,7 +20,7 @@ import numpy as np
 
 from dslam.config import load_config
 from dslam.eval.joint import joint_rmse
-from dslam.eval.summary import write_summary
+from dslam.eval.summary import fmt, write_summary
 
 log = logging.getLogger(__name__)
 
@@ -84,7 +84,6 @@ def team_table(summary: dict) -> str:
             rows.append(f"| {name} | {summary['exit_codes'].get(name)} | {r['error']} |" + " |" * 10)
             continue
         b = r.get("bus", {})
-        fmt = lambda v, d=3: "n/a" if v is None else (f"{v:.{d}f}" if isinstance(v, float) else str(v))  # noqa: E731
         rows.append(f"| {name} | {summary['exit_codes'].get(name)} | {r['frames']} | {r['keyframes']} | "
                     f"{r['submaps_received_total']} | {r['loops_in_backend']} | {fmt(r.get('ate_rmse_m'))} | "
                     f"{fmt(r.get('ate_joint_rmse_m'))} | {fmt(r['latency_ms']['median'], 1)} | {b.get('wire_bytes', 0)} | "
