@@ -26,13 +26,7 @@ def growth(robot, checkpoints: int = 8) -> list[dict]:
     positions = {kf.id: kf.T_odom_lidar[:3, 3] for kf in robot.keyframes}
     out = []
     for k in np.unique(np.linspace(1, len(own), checkpoints).astype(int)):
-        ids = set(own[:k])
-        keep = {key: a for key, a in m.anchors.items() if key[0] != robot.name or key[1] in ids}
-        saved, m.anchors = m.anchors, keep
-        try:
-            n = len(m.cloud({robot.name}))
-        finally:
-            m.anchors = saved
+        n = len(m.cloud(keys={(robot.name, i) for i in own[:k]}))
         dist = path_length(np.array([positions[i] for i in own[:k] if i in positions]))[-1]
         out.append({"keyframes": int(k), "distance_m": float(dist), "map_points": int(n)})
     return out
@@ -51,11 +45,15 @@ def align_xyz_yaw(est: np.ndarray, gt: np.ndarray) -> np.ndarray:
     return T
 
 
+def views_of(team) -> dict:
+    return {v.spec.name: v for v in team.views}
+
+
 def world_from_shared(team) -> np.ndarray | None:
     """``T_world_shared``: the reference robot's true start, times one alignment of all robots'
     shared-frame trajectories to the truth (x, y, z and yaw: the shared frame's own offset is a choice of
     gauge, not a map error; roll and pitch are not fitted, so a tilted map counts)."""
-    views = {v.spec.name: v for v in team.views}
+    views = views_of(team)
     ref = team.robots[0].reference
     if ref not in views or views[ref].T_world_start is None:
         return None
@@ -65,10 +63,6 @@ def world_from_shared(team) -> np.ndarray | None:
     names = sorted(est)
     A = align_xyz_yaw(np.concatenate([est[n][:, :3, 3] for n in names]), np.concatenate([gt[n][:, :3, 3] for n in names]))
     return views[ref].T_world_start @ A
-
-
-def views_of(team) -> dict:
-    return {v.spec.name: v for v in team.views}
 
 
 def own_frame_accuracy(robot, view, world) -> dict:
@@ -93,6 +87,7 @@ def own_frame_accuracy(robot, view, world) -> dict:
 
 def map_summary(team, world=None) -> dict:
     T_world_shared = world_from_shared(team)
+    views = views_of(team)
     out = {}
     for robot in team.robots:
         m = getattr(robot.map, "points", None)
@@ -116,7 +111,7 @@ def map_summary(team, world=None) -> dict:
             entry["accuracy_peer_columns"] = accuracy(peers, world)
             entry["landmarks"] = landmark_test(to_world(cloud, T_world_shared), world.poles)
         if world is not None:
-            entry["accuracy_own_points_own_frame"] = own_frame_accuracy(robot, views_of(team)[robot.name], world)
+            entry["accuracy_own_points_own_frame"] = own_frame_accuracy(robot, views[robot.name], world)
         out[robot.name] = entry
     return out
 

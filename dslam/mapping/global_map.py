@@ -97,9 +97,11 @@ class GlobalMap:
     def placed(self) -> list[tuple[AnchorKey, Anchor]]:
         return [(k, a) for k, a in self.anchors.items() if a.world is not None]
 
-    def cloud(self, robots: set[str] | None = None) -> np.ndarray:
-        """(M, 3) voxel-filtered points of the placed anchors (of ``robots`` only, if given), shared frame."""
-        parts = [a.world[~a.removed] for k, a in self.placed() if robots is None or k[0] in robots]
+    def cloud(self, robots: set[str] | None = None, keys: set[AnchorKey] | None = None) -> np.ndarray:
+        """(M, 3) voxel-filtered points of the placed anchors (of ``robots`` only, or of ``keys`` only, if
+        given), shared frame."""
+        parts = [a.world[~a.removed] for k, a in self.placed()
+                 if (robots is None or k[0] in robots) and (keys is None or k in keys)]
         if not parts:
             return np.zeros((0, 3))
         pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.vstack(parts).astype(np.float64)))
