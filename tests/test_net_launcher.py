@@ -12,7 +12,7 @@ from dslam.net.launcher import run_team  # noqa: E402
 from tests.helpers import TINY_ROUTE, TINY_SENSOR, TINY_WORLD  # noqa: E402
 
 
-def _config(tmp_path, robots, port, linger_s=3.0, **comm):
+def _config(tmp_path, robots, port, linger_s=3.0, speed=2.0, **comm):
     tree = {
         "name": "tiny_net",
         "dataset": {"kind": "sim", "sim": {"trajectory": "procedural", "route": TINY_ROUTE.model_dump(mode="json"),
@@ -21,7 +21,7 @@ def _config(tmp_path, robots, port, linger_s=3.0, **comm):
         "robots": robots,
         "mapping": {"enabled": False},
         "eval": {"plot": False},
-        "comm": {"net": {"pace": "realtime", "speed": 2.0, "linger_s": linger_s, "base_port": port, "timeout_s": 300},
+        "comm": {"net": {"pace": "realtime", "speed": speed, "linger_s": linger_s, "base_port": port, "timeout_s": 300},
                  "zenoh": {"team": "tiny", "reliable": {"nack_interval_s": 0.2, "heartbeat_interval_s": 0.2}}, **comm},
     }
     p = tmp_path / "tiny_net.yaml"
@@ -65,8 +65,10 @@ def test_a_zenoh_run_agrees_with_the_in_process_run(tmp_path):
     from dslam.config import load_config
     from dslam.pipeline import Pipeline
 
+    # real time (not twice as fast): on a loaded machine the robots must keep up with the clock for their
+    # messages to arrive at the frames they arrive at in process
     cfg_path = _config(tmp_path, [{"name": "r0", "start": 0, "stop": 60}, {"name": "r1", "start": 60, "stop": 120}],
-                       28300)
+                       28300, speed=1.0)
     net = run_team(cfg_path, tmp_path / "net")
     local = Pipeline(load_config(cfg_path), tmp_path / "local").run()
     for name in ("r0", "r1"):
