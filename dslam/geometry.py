@@ -80,3 +80,22 @@ def is_rigid(T: np.ndarray, tol: float = 1e-4) -> bool:
         and abs(np.linalg.det(R) - 1.0) < tol
         and np.allclose(T[3], [0, 0, 0, 1], atol=tol)
     )
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """3x3 cross-product matrix: ``skew(a) @ b == np.cross(a, b)``."""
+    x, y, z = v
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def align_xyz_yaw(est: np.ndarray, gt: np.ndarray) -> np.ndarray:
+    """4-DoF (x, y, z, yaw) alignment of positions (N, 3) onto others: 2D Umeyama in x-y, mean z offset.
+    Unlike a full SE(3) fit it stays determined on a straight trajectory (no roll about the line)."""
+    a, b = est[:, :2] - est[:, :2].mean(0), gt[:, :2] - gt[:, :2].mean(0)
+    yaw = np.arctan2((a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum(), (a * b).sum())
+    c, s_ = np.cos(yaw), np.sin(yaw)
+    T = np.eye(4)
+    T[:2, :2] = [[c, -s_], [s_, c]]
+    T[:2, 3] = gt[:, :2].mean(0) - T[:2, :2] @ est[:, :2].mean(0)
+    T[2, 3] = gt[:, 2].mean() - est[:, 2].mean()
+    return T

@@ -16,8 +16,8 @@ import numpy as np
 
 from dslam import __version__
 from dslam.config import DslamConfig, write_config
-from dslam.datasets import build_dataset
-from dslam.datasets.split import RobotRange, RobotView, split
+from dslam.datasets.registry import build_views
+from dslam.datasets.split import RobotView
 from dslam.eval.bandwidth import bandwidth_summary, bandwidth_table, write_message_log
 from dslam.eval.joint import joint_ate, shared_frame_tracks
 from dslam.eval.loops import evaluate_loops
@@ -65,7 +65,7 @@ class Pipeline:
         self.odometry: dict[str, np.ndarray] = {}
 
     def run(self) -> dict:
-        steps = [self._prepare_output, self._load_dataset, self._split, self._team, self._evaluate,
+        steps = [self._prepare_output, self._load_dataset, self._team, self._evaluate,
                  self._write_outputs]
         t0 = time.perf_counter()
         stages = self.summary["timing"].setdefault("steps_s", {})
@@ -82,23 +82,20 @@ class Pipeline:
         self.out.mkdir(parents=True, exist_ok=True)
         write_config(self.cfg, self.out / "config.yaml")
 
-    # 2. dataset (the simulator builds its world here)
+    # 2. dataset (the simulator builds its world here) and one view per robot
     def _load_dataset(self) -> None:
-        self.dataset = build_dataset(self.cfg.dataset)
+        self.dataset, self.views = build_views(self.cfg)
         self.summary["dataset"] = {"kind": self.cfg.dataset.kind.value, "name": self.dataset.name,
                                    "frames": len(self.dataset)}
+        if any(v.base is not self.dataset for v in self.views):  # robots on sequences of their own
+            self.summary["dataset"]["robots"] = {v.spec.name: v.base.name for v in self.views}
         if getattr(self.dataset, "levelling", None):
             self.summary["dataset"]["levelling"] = self.dataset.levelling
         world = getattr(self.dataset, "world", None)
         if world is not None:
             self.summary["dataset"]["world"] = world.counts
 
-    # 3. one view per robot
-    def _split(self) -> None:
-        ranges = [RobotRange(r.name, r.start, r.stop, r.reverse) for r in self.cfg.robots]
-        self.views = split(self.dataset, ranges)
-
-    # 4. the robots, time-aligned on one bus
+    # 3. the robots, time-aligned on one bus
     def _team(self) -> None:
         self.team = Team(self.cfg, self.views)
         t0 = time.perf_counter()
@@ -116,7 +113,7 @@ class Pipeline:
             self.summary["robots"][robot.name] = entry
         self.summary["bandwidth"] = bandwidth_summary(self.team)
 
-    # 5. evo metrics against ground truth, where there is one
+    # 4. evo metrics against ground truth, where there is one
     def _evaluate(self) -> None:
         for view in self.views:
             name, gt = view.spec.name, view.gt_poses
@@ -135,7 +132,8 @@ class Pipeline:
                 self.summary["robots"][name]["odometry_ate_joint_rmse_m"] = joint["odometry"][name]
             self.summary["timing"]["backend_step_ms"] = backend_timing(self.team, self.cfg.backend.kind.value)
         if self.cfg.mapping.enabled:
-            self.summary["map"] = map_summary(self.team, getattr(self.dataset, "world", None))
+            one_world = all(v.base is self.dataset for v in self.views)  # else no one truth to compare with
+            self.summary["map"] = map_summary(self.team, getattr(self.dataset, "world", None) if one_world else None)
         if self.cfg.loops.enabled and all(v.gt_poses is not None for v in self.views):
             loops = evaluate_loops(self.team)
             loops["recall_at_1_offline"] = recall_offline(self.team, base=self.cfg.loops)
@@ -144,7 +142,7 @@ class Pipeline:
                 loops["pr"] = pr_data(self.team, base=self.cfg.loops)
             self.summary["loops"] = loops
 
-    # 6. trajectories, plot, table
+    # 5. trajectories, plot, table
     def _write_outputs(self) -> None:
         tracks = {}
         for view in self.views:

@@ -16,11 +16,12 @@ from dslam.backend import make_backend
 from dslam.comm.bus import Bus
 from dslam.comm.codec import DecodeError, decode, encode
 from dslam.comm.messages import TOPIC, Header, Message, Submap2D, Submap25D, heights_from_occupancy
-from dslam.config.schema import DslamConfig
+from dslam.config.schema import DslamConfig, PoseSource
 from dslam.datasets.base import Frame
 from dslam.frontend.keyframes import KeyframeSelector
 from dslam.frontend.odometry import Odometry
 from dslam.frontend.submaps import height_grid, submap_messages
+from dslam.gnss import GnssObs, to_enu
 from dslam.loops.detector import LoopDetector
 from dslam.mapping.robot_map import make_map
 from dslam.maps.heightgrid import HeightGrid
@@ -48,6 +49,7 @@ class Robot:
         self.map = make_map(name, cfg.mapping)
         self.journal = NullJournal()  # a networked robot journals what builds its state (dslam.net.journal)
         self.replaying = False  # while a checkpoint is replayed: nothing is published
+        self.joined_at_s: float | None = None  # robot clock at the first keyframe placed in the shared frame
         for v in cfg.comm.send:
             bus.subscribe(name, TOPIC[v.kind], self.on_message)
 
@@ -65,7 +67,7 @@ class Robot:
         # Without deskewing the raw scan is the registered one and keeps its per-point labels.
         points, labels = (deskewed, None) if self.cfg.odometry.data.deskew else (frame.points, frame.labels)
         nested = self._nested()  # stages timed inside _publish, counted apart
-        kf = self.selector.offer(frame.index, frame.t, pose, points, labels)
+        kf = self.selector.offer(frame.index, frame.t, pose, points, labels, frame.gnss)
         if kf is not None:
             self.journal.keyframe(kf)
             self._publish(kf)
@@ -85,17 +87,19 @@ class Robot:
         self.stages_s["mapping"] += time.perf_counter() - t0
         if self.backend is not None:
             t0 = time.perf_counter()
-            self.backend.add_keyframe(kf.id, kf.T_odom_lidar)
+            self.backend.add_keyframe(kf.id, kf.T_odom_lidar, self._gnss(kf.gnss))
             self.stages_s["backend"] += time.perf_counter() - t0
         if self.loops is not None:
             t0 = time.perf_counter()
             self.loops.add_own(kf.id, grid, kf.T_odom_lidar, stacked)
             self.stages_s["loops"] += time.perf_counter() - t0
             self._feed_backend()
+        if self.joined_at_s is None and self.T_reference_own() is not None:
+            self.joined_at_s = kf.t
         t0 = time.perf_counter()
         self.map.follow(self.T_reference_own(), *self._estimate())  # the map follows the back end
         self.stages_s["mapping"] += time.perf_counter() - t0
-        header = Header(self.name, kf.id, kf.t, kf.T_odom_lidar, self.covariance)
+        header = Header(self.name, kf.id, kf.t, self._sent_pose(kf), self.covariance, kf.gnss)
         msgs = submap_messages(header, self.keyframes, grid)
         t0 = time.perf_counter()
         for v in dict.fromkeys(list(self.cfg.comm.send) + list(self.cfg.comm.measure)):
@@ -119,6 +123,10 @@ class Robot:
             return
         self.peer_submaps[sender][msg.header.keyframe_id] = msg
         self.journal.message(sender, payload, t)
+        if self.backend is not None and (fix := self._gnss(msg.header.gnss)) is not None:
+            t0 = time.perf_counter()
+            self.backend.add_peer_gnss(sender, msg.header.T_odom_lidar, fix, msg.header.keyframe_id)
+            self.stages_s["backend"] += time.perf_counter() - t0
         if isinstance(msg, (Submap25D, Submap2D)):
             if isinstance(msg, Submap25D):
                 grid = HeightGrid(msg.heights, msg.free, msg.cell_m)
@@ -132,6 +140,17 @@ class Robot:
             self.loops.add_peer(sender, msg.header.keyframe_id, grid, msg.header.T_odom_lidar)
             self.stages_s["loops"] += time.perf_counter() - t0
             self._feed_backend()
+
+    def _sent_pose(self, kf) -> np.ndarray:
+        """The pose sent with keyframe ``kf``'s submap (``comm.pose``): odometry, or the back end's estimate.
+        With GNSS the estimate follows the fixes, so a peer can place it with one rigid frame transform."""
+        if self.cfg.comm.pose is PoseSource.ESTIMATE and self.backend is not None:
+            return self.backend.estimate[kf.id]
+        return kf.T_odom_lidar
+
+    def _gnss(self, fix) -> GnssObs | None:
+        """A fix in the team's ENU frame, when there is one and the robot uses fixes (``gnss.use``)."""
+        return to_enu(fix, self.cfg.gnss.datum) if fix is not None and self.cfg.gnss.use else None
 
     def _feed_backend(self) -> None:
         """Keep the back end's loops equal to PCM's accepted set: add new ones, remove those PCM dropped."""
@@ -210,4 +229,7 @@ class Robot:
             "loops_in_backend": len(self._fed_loops),
             "loops_accepted": sorted([peer, int(i), int(j)] for peer, i, j in self._fed_loops),
             "loops_removed_from_backend": self.loops_removed,
+            "joined_shared_frame_at_s": self.joined_at_s,
+            "gnss_fixes": {"own": sum(kf.gnss is not None for kf in self.keyframes),
+                           "peers": sum(m.header.gnss is not None for s in self.peer_submaps.values() for m in s.values())},
         }

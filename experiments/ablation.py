@@ -17,7 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
 from common import Condition, command_line, extra, fmt, parser, publish, run_conditions  # noqa: E402
-from plots import shared_frame_panels  # noqa: E402
+from plots import shared_frame_panels, step_time_panels  # noqa: E402
 
 CONDITIONS = [  # (name, sliding window, 2.5D, the paper's row: mapping AE, localisation AE)
     ("global_2d", False, False, "0.31 / 4.84"),
@@ -56,6 +56,19 @@ def table(summaries: dict, command: str) -> str:
                 "localisation error being the joint-frame ATE. \"n/a\": the robot never joined the shared frame (no "
                 "loop of its own accepted), so the team has no joint result; the landmark pairs of such a run "
                 "measure the reference robot's map alone. ![](ablation.png)\n")
+    rows += ["## Figure 4: back-end time per step, the four conditions\n",
+             "| SWO | 2.5D | steps per robot | mean [ms] | last 10 % of steps, mean [ms] |", "|" + "---|" * 5]
+    for name, sw, d25, _ in CONDITIONS:
+        t = summaries.get(name, {}).get("timing", {}).get("backend_step_ms", {})
+        per = {n: v["series"] for n, v in t.items() if isinstance(v, dict) and v.get("series")}
+        if per:
+            rows.append(f"| {'yes' if sw else 'no'} | {'yes' if d25 else 'no (2D)'} | "
+                        + ", ".join(f"{n} {len(v)}" for n, v in per.items()) + " | "
+                        + ", ".join(f"{n} {fmt(np.mean(v))}" for n, v in per.items()) + " | "
+                        + ", ".join(f"{n} {fmt(np.mean(v[-max(1, len(v) // 10):]))}" for n, v in per.items()) + " |")
+    rows.append("\nTimed inside the runs, which ran two at a time on the two cores: compare within a row's run, "
+                "and see backend_timing.md for the same inputs replayed into each back end. "
+                "![](ablation_steps.png)\n")
     return "\n".join(rows)
 
 
@@ -69,6 +82,8 @@ def main(argv=None) -> None:
     summaries = run_conditions(conditions(a.config, extra(a)), a.runs, a.workers)
     publish(a.out, "ablation", table(summaries, command_line()))
     plot(a.runs, a.out / "ablation.png")
+    step_time_panels({f"SWO {'on' if sw else 'off'}, {'2.5D' if d25 else '2D'}": summaries[name]
+                      for name, sw, d25, _ in CONDITIONS if name in summaries}, a.out / "ablation_steps.png")
 
 if __name__ == "__main__":
     main()

@@ -57,9 +57,12 @@ def cached(c: Condition, root: Path) -> dict | None:
 
 
 def _same(stored, new) -> bool:
-    """Equal configs, where a key the stored one lacks (an option added since, at its default) is ignored."""
+    """Equal configs, where a key the stored one lacks (an option added since, at its default) is ignored,
+    also inside lists (the robots)."""
     if isinstance(stored, dict) and isinstance(new, dict):
         return all(k in new and _same(v, new[k]) for k, v in stored.items())
+    if isinstance(stored, list) and isinstance(new, list):
+        return len(stored) == len(new) and all(_same(a, b) for a, b in zip(stored, new))
     return stored == new
 
 

@@ -29,3 +29,29 @@ def shared_frame_panels(runs: dict[str, Path], path: Path) -> Path:
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
+
+
+def step_time_panels(summaries: dict[str, dict], path: Path) -> Path:
+    """Figure 4 of Han et al.: back-end time per step against own keyframes in the graph, one panel per
+    robot, one curve per run (the median of the steps at each keyframe count, smoothed over 10 keyframes)."""
+    import numpy as np
+
+    robots = sorted({n for s in summaries.values() for n in s.get("robots", {})})
+    fig, axes = plt.subplots(1, len(robots), figsize=(6 * len(robots), 4), squeeze=False)
+    for ax, robot in zip(axes[0], robots):
+        for label, s in summaries.items():
+            t = s.get("timing", {}).get("backend_step_ms", {}).get(robot, {})
+            if not t.get("series"):
+                continue
+            k, ms = np.asarray(t["keyframes"]), np.asarray(t["series"])
+            xs = np.unique(k)
+            med = np.array([np.median(ms[k == x]) for x in xs])
+            smooth = np.convolve(med, np.ones(10) / 10, mode="same") if len(med) > 10 else med
+            ax.plot(xs, smooth, "-", lw=1.2, label=label)
+        ax.set(title=robot, xlabel="own keyframes in the graph", ylabel="step time [ms]", yscale="log")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path

@@ -23,10 +23,10 @@ EXPERIMENTS = [  # (results file, what it reproduces, command)
     ("backend_timing.md", "Han 2024, Figure 4", ["experiments/backend_timing.py"]),
     ("bandwidth.md", "Han 2024, bandwidth of 3D / 2.5D / 2D submaps", ["experiments/bandwidth.py"]),
     ("disco.md", "Han 2024, KITTI-08 against DiSCo-SLAM", ["experiments/disco.py"]),
-    ("pr_curves.md", "RING against Scan Context, precision-recall", ["experiments/pr_curves.py", "--config",
-                                                                     "configs/kitti08_quick.yaml"]),
+    ("gnss.md", "Han 2024, RTK initialisation: the GNSS-prior mode and its effect", ["experiments/gnss.py"]),
+    ("pr_curves.md", "RING against Scan Context, precision-recall", ["experiments/pr_curves.py"]),
     ("repeatability.md", "Han 2024, Table 2", ["experiments/repeatability.py"]),
-    ("splits.md", "Filatov and Krinkin, Table II", ["experiments/splits.py"]),
+    ("splits.md", "Filatov and Krinkin, Tables I and II", ["experiments/splits.py"]),
     ("bench_merge.md", "Carpin et al. table, Lee Figure 12", ["experiments/bench_merge.py"]),
     ("net_faults.md", "networked robots, faults", ["experiments/net_faults.py"]),
 ]

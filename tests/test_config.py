@@ -58,6 +58,12 @@ def test_overrides_and_path_resolution(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     cfg = load_config(_write(tmp_path, MINIMAL), ["dataset.sim.trajectory=other.txt"])
     assert cfg.dataset.sim.trajectory == str(tmp_path.resolve() / "other.txt")
+    # a robot's own dataset: its paths resolve like the top-level ones, from the file and from an override
+    tree = dict(MINIMAL, robots=[{"name": "r0", "start": 0, "stop": 10,
+                                  "dataset": {"kind": "sim", "sim": {"trajectory": "gt/00.txt"}}}])
+    cfg = load_config(_write(tmp_path, tree), ["robots.0.dataset.sim.times=t.txt"])
+    assert cfg.robots[0].dataset.sim.trajectory == str((tmp_path / "gt" / "00.txt").resolve())
+    assert cfg.robots[0].dataset.sim.times == str(tmp_path.resolve() / "t.txt")
     with pytest.raises(ConfigError, match="no list item '3'"):
         load_config(_write(tmp_path, MINIMAL), ["robots.3.stop=1"])
     with pytest.raises(ConfigError, match="expected dotted.key=value"):

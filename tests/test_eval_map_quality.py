@@ -2,8 +2,7 @@ import numpy as np
 import open3d as o3d
 
 from dslam.eval.map_quality import landmark_test, surface_distances
-from dslam.eval.map_summary import align_xyz_yaw
-from dslam.geometry import rot_z
+from dslam.geometry import align_xyz_yaw, rot_z
 
 
 def test_surface_distance_to_a_mesh():

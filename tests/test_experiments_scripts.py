@@ -47,8 +47,13 @@ def test_repeatability_and_splits_on_a_tiny_input(tmp_path):
     text = (res / "repeatability.md").read_text()
     assert "| len50_seed0 |" in text and "95 % confidence interval" in text
     splits.main(["--config", str(cfg), "--frames", "0:60", "--runs", str(tmp_path / "s"), "--out", str(res),
-                 "--set", "dataset.sim.traffic_enabled=false"])
-    assert "| r1 |" in (res / "splits.md").read_text()
+                 "--set", "dataset.sim.traffic_enabled=false", "--workers", "2"])
+    text = (res / "splits.md").read_text()
+    assert "## Table II" in text and "## Table I:" in text and text.count("| r1 |") == 2
+    pair = json.loads(next((tmp_path / "s").glob("two_sequences_*/summary.json")).read_text())
+    assert set(pair["dataset"]["robots"]) == {"r0", "r1"}  # r1 played a sequence of its own
+    assert f"{pair['loops']['accepted']} accepted, {pair['loops']['false_positive']} false" in text
+    assert f"| r1 | {pair['robots']['r1']['length_m']:.0f} | {pair['robots']['r1']['ate_rmse_m']:.3f} |" in text
 
 
 def test_the_results_page_gathers_the_tables(tmp_path, monkeypatch):
@@ -62,3 +67,12 @@ def test_the_results_page_gathers_the_tables(tmp_path, monkeypatch):
     text = results_page.page()
     assert "## Ablation" in text and "](results/ablation.png)" in text and "2.0 min" in text
     assert "not run yet" in text  # the others
+
+
+def test_the_cache_ignores_options_added_since_a_run_even_inside_lists():
+    from common import _same
+
+    stored = {"robots": [{"name": "r0", "stop": 10}], "loops": {"k": 1}}
+    assert _same(stored, {"robots": [{"name": "r0", "stop": 10, "dataset": None}], "loops": {"k": 1, "new": 2}})
+    assert not _same(stored, {"robots": [{"name": "r0", "stop": 11, "dataset": None}], "loops": {"k": 1}})
+    assert not _same(stored, {"robots": [{"name": "r0", "stop": 10}, {"name": "r1"}], "loops": {"k": 1}})

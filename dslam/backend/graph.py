@@ -8,7 +8,8 @@ Variables (all ``T_odom_*`` in this robot's odometry frame, metres and radians):
   own estimate of that keyframe from its message (E_f-like prior from the last shared estimate).
 
 Factors: a prior on the first keyframe, odometry ``Between(x_{k-1}, x_k)``, and robust loop factors
-``Between(x_i, q_n) = T_own_peer``. Subclasses decide how a problem is solved (:meth:`_solve`), which key
+``Between(x_i, q_n) = T_own_peer``. With GNSS fixes (optional, :class:`dslam.backend.gnss.GnssGraph`): ``e`` =
+``T_own_enu`` and one factor per fix, on ``(x_k, e)`` for our own, on ``(t_p, e)`` for a peer's. Subclasses decide how a problem is solved (:meth:`_solve`), which key
 stands for own keyframe i in a loop (:meth:`_own_key`) and for a peer keyframe (:meth:`_peer_key`).
 """
 
@@ -22,7 +23,9 @@ import gtsam
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from dslam.backend.gnss import GnssGraph
 from dslam.geometry import inv
+from dslam.gnss import GnssObs
 
 log = logging.getLogger(__name__)
 
@@ -45,6 +48,12 @@ class GraphParams(BaseModel):
     loop_sigmas: Sigmas = _six([0.01, 0.01, 0.005, 0.1, 0.1, 0.3])
     loop_huber_k: float = Field(1.345, gt=0)
     peer_sigmas: Sigmas = _six([0.005] * 3 + [0.05] * 3)
+    gnss_huber_k: float = Field(1.345, gt=0)
+    gnss_min_spread_m: float = Field(10.0, gt=0, description="fixes must spread this far before a frame is fitted")
+    # The weak prior on a frame fitted to fixes: odometry frames start level on a road (roll and pitch within
+    # 0.05 rad of ENU's); yaw and offset are only the fit's start.
+    gnss_frame_sigmas: Sigmas = _six([0.05, 0.05, 0.3, 5.0, 5.0, 5.0])
+    gnss_peer_fixes_kept: int = Field(0, ge=0, description="a peer's latest fixes kept in the graph (0: all)")
     relinearize_threshold: float = Field(0.01, gt=0, description="iSAM2: relinearise a variable past this delta")
 
 
@@ -68,13 +77,15 @@ def T(k: int) -> int:
     return gtsam.symbol("t", k)
 
 
-class PoseGraphBackend(ABC):
+class PoseGraphBackend(GnssGraph, ABC):
     """One robot's pose graph; ``step_ms`` holds the time of every optimisation step (ms)."""
 
     def __init__(self, params: GraphParams):
         self.params = params
         self.PRIOR, self.ODOM, self.PEER = (diagonal(s) for s in (params.prior_sigmas, params.odom_sigmas,
                                                                   params.peer_sigmas))
+        self.GNSS_FRAME = diagonal(params.gnss_frame_sigmas)
+        self._init_gnss()
         self.LOOP = gtsam.noiseModel.Robust.Create(gtsam.noiseModel.mEstimator.Huber.Create(params.loop_huber_k),
                                                    diagonal(params.loop_sigmas))
         self.odom: dict[int, np.ndarray] = {}  # own odometry poses, for chaining
@@ -123,9 +134,10 @@ class PoseGraphBackend(ABC):
         return idx
 
     # -- inputs --------------------------------------------------------------------------------------
-    def add_keyframe(self, k: int, T_odom_kf: np.ndarray) -> None:
-        """Own keyframe ``k`` (consecutive ids) with its odometry pose ``T_odom_kf``."""
-        self.inputs.append(("keyframe", k, T_odom_kf))
+    def add_keyframe(self, k: int, T_odom_kf: np.ndarray, gnss: GnssObs | None = None) -> None:
+        """Own keyframe ``k`` (consecutive ids) with its odometry pose ``T_odom_kf`` and, optionally, the
+        GNSS fix of its scan."""
+        self.inputs.append(("keyframe", k, T_odom_kf, gnss))
         graph, values = gtsam.NonlinearFactorGraph(), gtsam.Values()
         if not self.odom:
             graph.add(gtsam.PriorFactorPose3(X(k), gtsam.Pose3(T_odom_kf), self.PRIOR))
@@ -137,7 +149,12 @@ class PoseGraphBackend(ABC):
             guess = self.estimate[prev] @ delta
         values.insert(X(k), gtsam.Pose3(guess))
         self.odom[k], self.latest = T_odom_kf, k
-        self._step(graph, values, {X(k): float(k)})
+        stamps, slots = {X(k): float(k)}, []
+        if gnss is not None:
+            self.estimate[k] = guess  # until the step below refreshes it
+            self._gnss_own.append((k, gnss))
+            slots = self._tie_gnss(graph, values, stamps)
+        self._gnss_step(graph, values, stamps, slots)
 
     def add_loop(self, peer: str, i: int, T_odom_peer_j: np.ndarray, T_own_peer: np.ndarray,
                  j: int | None = None, loop_id: object = None) -> None:
@@ -148,20 +165,15 @@ class PoseGraphBackend(ABC):
         graph, values, stamps = gtsam.NonlinearFactorGraph(), gtsam.Values(), {}
         own_key = self._own_key(i, graph, values, stamps)
         T_odom_own = self.estimate[i]
-        if peer not in self.peers:
-            self.peers[peer] = len(self.peers)
-        t_key = T(self.peers[peer])
+        t_key = self._peer_index(peer)
         if t_key in self._frames:
             T_own_frame_peer_frame = self._values().atPose3(t_key).matrix()
         else:  # first loop with this peer: initialise the frame transform from it
             T_own_frame_peer_frame = T_odom_own @ T_own_peer @ inv(T_odom_peer_j)
             values.insert(t_key, gtsam.Pose3(T_own_frame_peer_frame))
             self._frames.add(t_key)
-        q_key, new = self._peer_key(peer, j)
-        if new:
-            values.insert(q_key, gtsam.Pose3(T_own_frame_peer_frame @ T_odom_peer_j))
-            graph.add(gtsam.BetweenFactorPose3(t_key, q_key, gtsam.Pose3(T_odom_peer_j), self.PEER))
-        stamps[q_key] = stamps[t_key] = float(self.latest)
+        q_key = self._peer_keyframe(peer, j, T_own_frame_peer_frame, T_odom_peer_j, graph, values, stamps)
+        stamps[t_key] = float(self.latest)
         first_loop_factor = graph.size()
         graph.add(gtsam.BetweenFactorPose3(own_key, q_key, gtsam.Pose3(T_own_peer), self.LOOP))
         idx = self._step(graph, values, stamps)
@@ -177,6 +189,21 @@ class PoseGraphBackend(ABC):
             return False
         self._step(gtsam.NonlinearFactorGraph(), gtsam.Values(), {}, remove=idx)
         return True
+
+    def _peer_keyframe(self, peer, j, T_own_frame, T_odom_peer_j, graph, values, stamps) -> int:
+        """Key of peer keyframe ``j``: a new one enters at ``t_p * P_j``, tied to ``t_p`` by the peer's pose."""
+        q_key, new = self._peer_key(peer, j)
+        if new:
+            values.insert(q_key, gtsam.Pose3(T_own_frame @ T_odom_peer_j))
+            graph.add(gtsam.BetweenFactorPose3(T(self.peers[peer]), q_key, gtsam.Pose3(T_odom_peer_j), self.PEER))
+        stamps[q_key] = float(self.latest)
+        return q_key
+
+    def _peer_index(self, peer: str) -> int:
+        """Key of ``t_p`` (registering the peer on first sight)."""
+        if peer not in self.peers:
+            self.peers[peer] = len(self.peers)
+        return T(self.peers[peer])
 
     def _removable(self, idx: list[int]) -> bool:
         return True

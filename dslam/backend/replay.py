@@ -15,6 +15,8 @@ def replay(inputs: list[tuple], backend: PoseGraphBackend) -> PoseGraphBackend:
         elif kind == "loop":
             peer, i, T_odom_peer_j, T_own_peer, j, loop_id = args
             backend.add_loop(peer, i, T_odom_peer_j, T_own_peer, j=j, loop_id=loop_id)
+        elif kind == "peer_gnss":
+            backend.add_peer_gnss(*args)
         elif kind == "remove":
             backend.remove_loop(*args)
         else:

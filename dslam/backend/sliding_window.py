@@ -23,6 +23,9 @@ from dslam.backend.graph import GraphParams, PoseGraphBackend, Sigmas, X, _six, 
 class SlidingWindowParams(GraphParams):
     window_keyframes: int = Field(10, ge=2)
     reentry_sigmas: Sigmas = _six([0.005] * 3 + [0.1] * 3)
+    # A peer's fixes tie t_p and e, which never leave the window, so they are not marginalised: the latest
+    # 20 (about 80 m of the peer's path) are kept and older ones removed.
+    gnss_peer_fixes_kept: int = Field(20, ge=0)
 
 
 class SlidingWindow(PoseGraphBackend):

@@ -26,6 +26,7 @@ import zstandard
 
 from dslam.comm.messages import Cloud3D, GnssFix, Header, Message, MsgKind, Submap2D, Submap25D
 from dslam.errors import DslamError
+from dslam.gnss import plausible
 
 MAGIC = b"DSLM"
 VERSION = 1
@@ -171,6 +172,8 @@ def _read_header(r: _Reader, flags: int) -> Header:
     cov[np.triu_indices(6)] = cov_u
     cov = cov + np.triu(cov, 1).T
     gnss = GnssFix(*r.unpack("<dddff")) if flags & FLAG_GNSS else None
+    if gnss is not None and (why := plausible(gnss)) is not None:
+        raise MalformedMessage(why)
     return Header(robot, int(kf), float(stamp), T, cov, gnss)
 
 

@@ -59,8 +59,19 @@ def _resolve_path(value: Any, base: Path) -> Any:
     return value
 
 
+def _path_key(key: str) -> bool:
+    """Is ``key`` a path, either of the dataset or of a robot's own dataset (``robots.1.dataset...``)?"""
+    parts = key.split(".")
+    if len(parts) > 2 and parts[0] == "robots" and parts[1].isdigit():
+        key = ".".join(parts[2:])
+    return key in PATH_KEYS
+
+
 def _resolve_paths(tree: dict, base: Path, only: set[str] | None = None) -> None:
-    for key in PATH_KEYS:
+    robots = tree.get("robots") if isinstance(tree.get("robots"), list) else []
+    keys = list(PATH_KEYS) + [f"robots.{i}.{k}" for i, r in enumerate(robots) if isinstance(r, dict) and
+                              isinstance(r.get("dataset"), dict) for k in PATH_KEYS]
+    for key in keys:
         if only is not None and key not in only:
             continue
         try:
@@ -84,7 +95,7 @@ def apply_overrides(tree: dict, overrides: list[str]) -> dict:
             raise ConfigError(f"override {key}: value {raw!r} is not valid YAML: {e}") from e
         node, last = _get_parent(tree, key, create=True)
         node[last] = value
-        if key in PATH_KEYS:
+        if _path_key(key):
             node[last] = _resolve_path(value, Path.cwd())
     return tree
 

@@ -16,6 +16,7 @@ from dslam.comm.inprocess import BusConfig
 from dslam.comm.messages import Variant
 from dslam.comm.zenoh_bus import ZenohParams
 from dslam.frontend.keyframes import KeyframeParams
+from dslam.gnss import GnssConfig
 from dslam.loops.detector import LoopParams
 from dslam.mapping.robot_map import MapConfig
 from dslam.maps.heightgrid import GridParams
@@ -79,6 +80,8 @@ class RobotConfig(Strict):
     start: int = Field(ge=0)
     stop: int = Field(gt=0)
     reverse: bool = False
+    dataset: DatasetConfig | None = Field(None, description="this robot's own sequence (default: the top-level "
+                                          "dataset); another sequence is another place")
 
     @model_validator(mode="after")
     def _order(self) -> "RobotConfig":
@@ -132,7 +135,15 @@ class NetConfig(Strict):
     timeout_s: float = Field(3600.0, gt=0, description="dslam team: a robot still running then is killed")
 
 
+class PoseSource(str, Enum):
+    """Which pose of its last scan a robot sends with a submap."""
+
+    ODOMETRY = "odometry"  # KISS-ICP's pose, as the paper's messages carry
+    ESTIMATE = "estimate"  # the back end's estimate of it, just after the keyframe's step (GNSS-corrected)
+
+
 class CommConfig(Strict):
+    pose: PoseSource = Field(PoseSource.ODOMETRY, description="the pose sent with a submap")
     send: list[Variant] = Field(default_factory=lambda: [Variant.D25], description="submap variants sent to peers")
     measure: list[Variant] = Field(default_factory=lambda: [Variant.D2, Variant.D3],
                                    description="variants encoded for size statistics only")
@@ -176,6 +187,7 @@ class DslamConfig(Strict):
     loops: LoopParams = LoopParams()
     backend: BackendConfig = BackendConfig()
     mapping: MapConfig = MapConfig()
+    gnss: GnssConfig = GnssConfig()
     eval: EvalConfig = EvalConfig()
 
     @model_validator(mode="after")

@@ -64,6 +64,23 @@ def loader_names() -> list[str]:
     return [k.value for k in BUILDERS]
 
 
+def build_views(cfg) -> tuple[Dataset, list]:
+    """The top-level dataset of a :class:`DslamConfig` and one :class:`RobotView` per robot. A robot with a
+    ``dataset`` of its own plays that one (built once per distinct section; equal to the top-level one: shared)."""
+    from dslam.datasets.split import RobotRange, split
+
+    base = build_dataset(cfg.dataset)
+    built, own = {cfg.dataset.model_dump_json(): base}, {}
+    for r in cfg.robots:
+        if r.dataset is not None:
+            key = r.dataset.model_dump_json()
+            if key not in built:
+                built[key] = build_dataset(r.dataset)
+            own[r.name] = built[key]
+    ranges = [RobotRange(r.name, r.start, r.stop, r.reverse) for r in cfg.robots]
+    return base, split(base, ranges, cfg.gnss, own)
+
+
 def build_dataset(cfg: DatasetConfig) -> Dataset:
     try:
         return BUILDERS[cfg.kind](cfg)

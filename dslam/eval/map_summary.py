@@ -11,7 +11,7 @@ import numpy as np
 
 from dslam.eval.joint import shared_frame_tracks
 from dslam.eval.map_quality import accuracy, dynamic_removal, landmark_test, to_world
-from dslam.geometry import path_length, transform_points
+from dslam.geometry import align_xyz_yaw, path_length, transform_points
 from dslam.io.map_files import occupancy_from_raster, write_cloud, write_height_png, write_ros_map
 
 log = logging.getLogger(__name__)
@@ -30,19 +30,6 @@ def growth(robot, checkpoints: int = 8) -> list[dict]:
         dist = path_length(np.array([positions[i] for i in own[:k] if i in positions]))[-1]
         out.append({"keyframes": int(k), "distance_m": float(dist), "map_points": int(n)})
     return out
-
-
-def align_xyz_yaw(est: np.ndarray, gt: np.ndarray) -> np.ndarray:
-    """4-DoF (x, y, z, yaw) alignment of positions (N, 3) onto others: 2D Umeyama in x-y, mean z offset.
-    Unlike a full SE(3) fit it stays determined on a straight trajectory (no roll about the line)."""
-    a, b = est[:, :2] - est[:, :2].mean(0), gt[:, :2] - gt[:, :2].mean(0)
-    yaw = np.arctan2((a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum(), (a * b).sum())
-    c, s_ = np.cos(yaw), np.sin(yaw)
-    T = np.eye(4)
-    T[:2, :2] = [[c, -s_], [s_, c]]
-    T[:2, 3] = gt[:, :2].mean(0) - T[:2, :2] @ est[:, :2].mean(0)
-    T[2, 3] = gt[:, 2].mean() - est[:, 2].mean()
-    return T
 
 
 def views_of(team) -> dict:

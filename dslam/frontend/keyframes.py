@@ -15,6 +15,7 @@ import numpy as np
 import open3d as o3d
 from pydantic import BaseModel, ConfigDict, Field
 
+from dslam.comm.messages import GnssFix
 from dslam.geometry import inv, rotation_angle
 
 
@@ -34,6 +35,7 @@ class Keyframe:
     cloud: np.ndarray  # (N, 3) float64 in the keyframe's LiDAR frame, voxel-downsampled
     labels: np.ndarray | None = field(default=None, repr=False)  # per point, when the data has them
     dynamic: np.ndarray | None = field(default=None, repr=False)  # per point, once the motion filter decided
+    gnss: GnssFix | None = None  # the GNSS fix of the keyframe's scan, when it had one
 
 
 def voxel_downsample(points: np.ndarray, voxel_m: float, labels: np.ndarray | None = None):
@@ -63,11 +65,11 @@ class KeyframeSelector:
         )
 
     def offer(self, frame_index: int, t: float, T_odom_lidar: np.ndarray, points: np.ndarray,
-              labels: np.ndarray | None = None) -> Keyframe | None:
+              labels: np.ndarray | None = None, gnss: GnssFix | None = None) -> Keyframe | None:
         """Make a keyframe of this frame if it moved far enough from the last one; else None."""
         if not self.is_keyframe(T_odom_lidar) or len(points) == 0:
             return None
         cloud, lab = voxel_downsample(points, self.params.voxel_m, labels)
-        kf = Keyframe(len(self.keyframes), frame_index, t, T_odom_lidar.copy(), cloud, lab)
+        kf = Keyframe(len(self.keyframes), frame_index, t, T_odom_lidar.copy(), cloud, lab, gnss=gnss)
         self.keyframes.append(kf)
         return kf

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dslam.comm.messages import GnssFix
 from dslam.frontend.keyframes import Keyframe
 
 log = logging.getLogger(__name__)
@@ -53,6 +54,9 @@ class Journal:
                   "T": kf.T_odom_lidar, "cloud": kf.cloud}
         if kf.labels is not None:
             arrays["labels"] = kf.labels
+        if kf.gnss is not None:
+            g = kf.gnss
+            arrays["gnss"] = np.array([g.lat_deg, g.lon_deg, g.alt_m, g.sigma_h_m, g.sigma_v_m])
         self._append(KEYFRAME, _npz(**arrays))
 
     def message(self, sender: str, payload: bytes, t: float) -> None:
@@ -94,8 +98,9 @@ def read_journal(folder: str | Path):
         if kind == KEYFRAME:
             z = np.load(io.BytesIO(body), allow_pickle=False)
             kid, frame = (int(v) for v in z["meta"])
+            gnss = GnssFix(*(float(v) for v in z["gnss"])) if "gnss" in z.files else None
             yield "keyframe", Keyframe(kid, frame, float(z["t"][0]), z["T"], z["cloud"],
-                                       z["labels"] if "labels" in z.files else None)
+                                       z["labels"] if "labels" in z.files else None, gnss=gnss)
         elif kind == MESSAGE:
             m = body[0]
             sender = body[1 : 1 + m].decode()

@@ -26,8 +26,7 @@ from dslam.comm.reliable import peers_state, restore_peers
 from dslam.comm.zenoh_bus import ZenohBus
 from dslam.config import DslamConfig, write_config
 from dslam.config.schema import Pace
-from dslam.datasets import build_dataset
-from dslam.datasets.split import RobotRange, split
+from dslam.datasets.registry import build_views
 from dslam.errors import ConfigError
 from dslam.eval.metrics import evaluate_trajectory
 from dslam.eval.summary import write_summary
@@ -44,8 +43,7 @@ def _views(cfg: DslamConfig, name: str):
     names = [r.name for r in cfg.robots]
     if name not in names:
         raise ConfigError(f"robot {name!r} is not in the config (robots: {', '.join(names)})")
-    dataset = build_dataset(cfg.dataset)
-    views = split(dataset, [RobotRange(r.name, r.start, r.stop, r.reverse) for r in cfg.robots])
+    _, views = build_views(cfg)
     return {v.spec.name: v for v in views}
 
 

@@ -1,0 +1,138 @@
+import numpy as np
+import pytest
+
+from dslam.backend.global_graph import GlobalGraph, GlobalParams
+from dslam.backend.gnss import gnss_error
+from dslam.backend.replay import replay
+from dslam.backend.sliding_window import SlidingWindow, SlidingWindowParams
+from dslam.geometry import inv, make_T, rot_z, se2_to_T
+from dslam.gnss import GnssObs
+from tests.helpers import drifting, two_robot_graph
+
+T_ENU_OWN = se2_to_T(120.0, -45.0, 0.7, 3.0)  # our odometry frame in ENU (unknown to the robot)
+SIGMA = np.array([0.03, 0.03, 0.06])
+
+
+def _fix(T_own_pose, rng, outlier=0.0):
+    p = (T_ENU_OWN @ T_own_pose)[:3, 3] + rng.normal(0, SIGMA) + outlier
+    return GnssObs(p, SIGMA)
+
+
+def _backends(**params):
+    return [SlidingWindow(SlidingWindowParams(window_keyframes=10, **params)), GlobalGraph(GlobalParams(**params))]
+
+
+def test_jacobians_match_numeric_differentiation():
+    import gtsam
+
+    rng = np.random.default_rng(0)
+    T_F = make_T(rot_z(0.4) @ gtsam.Rot3.RzRyRx(0.1, -0.2, 0.0).matrix(), np.array([3.0, -1.0, 0.5]))
+    T_e = make_T(rot_z(-1.1), np.array([-20.0, 4.0, 1.0]))
+    p, g = rng.normal(size=3) * 5, rng.normal(size=3) * 50
+    _, H_F, H_e = gnss_error(T_F, T_e, p, g, jacobians=True)
+    eps = 1e-6
+    for H, which in ((H_F, 0), (H_e, 1)):
+        num = np.zeros((3, 6))
+        for i in range(6):
+            d = np.zeros(6)
+            d[i] = eps
+            args = [T_F, T_e]
+            plus = [a.copy() for a in args]
+            minus = [a.copy() for a in args]
+            plus[which] = gtsam.Pose3(args[which]).retract(d).matrix()
+            minus[which] = gtsam.Pose3(args[which]).retract(-d).matrix()
+            num[:, i] = (gnss_error(*plus, p, g)[0] - gnss_error(*minus, p, g)[0]) / (2 * eps)
+        assert np.allclose(H, num, atol=1e-5)
+
+
+@pytest.mark.parametrize("backend", _backends(), ids=["sliding_window", "global"])
+def test_fixes_place_a_peer_frame_without_any_loop(backend):
+    own, T_frames, peer_world, peer_odom = two_robot_graph()
+    rng = np.random.default_rng(1)
+    for k, T in enumerate(own):
+        backend.add_keyframe(k, T, _fix(T, rng))
+        backend.add_peer_gnss("r1", peer_odom[k], _fix(peer_world[k], rng))
+    err = inv(T_frames) @ backend.frame_transform("r1")
+    assert np.linalg.norm(err[:3, 3]) < 0.1 and abs(np.arctan2(err[1, 0], err[0, 0])) < 0.005
+    assert np.allclose(inv(backend.enu_transform())[:3, 3], T_ENU_OWN[:3, 3], atol=0.1)
+
+
+# a noise model that admits the injected drift (3 mrad a step)
+@pytest.mark.parametrize("backend", _backends(odom_sigmas=[0.003] * 3 + [0.02] * 3), ids=["sliding_window", "global"])
+def test_fixes_correct_odometry_drift(backend):
+    own, *_ = two_robot_graph()
+    odo = drifting(own, 0.003)
+    rng = np.random.default_rng(2)
+    for k, T in enumerate(odo):
+        backend.add_keyframe(k, T, _fix(own[k], rng))
+    # in ENU, the frame the fixes are in (the own frame's heading is held by the first keyframe's prior
+    # and the biased odometry rotations, so the own frame itself is not what the fixes correct)
+    last = len(own) - 1
+    odom_err = np.linalg.norm(odo[last][:3, 3] - own[last][:3, 3])
+    T_enu_own = inv(backend.enu_transform())
+    est_err = np.linalg.norm((T_enu_own @ backend.trajectory()[last])[:3, 3] - (T_ENU_OWN @ own[last])[:3, 3])
+    assert odom_err > 4.0 and est_err < 0.1
+
+
+def test_fixes_that_do_not_spread_place_no_frame():
+    own, _, peer_world, peer_odom = two_robot_graph()
+    sw, rng = SlidingWindow(), np.random.default_rng(3)
+    for k in range(2):  # 4 m of travel, under the 10 m the fit needs
+        sw.add_keyframe(k, own[k], _fix(own[k], rng))
+        sw.add_peer_gnss("r1", peer_odom[k], _fix(peer_world[k], rng))
+    assert sw.enu_transform() is None and sw.frame_transform("r1") is None
+    sw.add_keyframe(2, own[2], _fix(own[2], rng))
+    sw.add_keyframe(3, own[3], _fix(own[3], rng))
+    assert sw.enu_transform() is not None and sw.frame_transform("r1") is None  # the peer's still 4 m
+
+
+def test_an_outlier_fix_is_held_by_the_robust_kernel():
+    own, *_ = two_robot_graph()
+    rng = np.random.default_rng(4)
+    g = GlobalGraph()
+    for k, T in enumerate(own):
+        g.add_keyframe(k, T, _fix(T, rng, outlier=np.array([30.0, 0, 0]) if k == 15 else 0.0))
+    assert max(np.linalg.norm(g.trajectory()[k][:3, 3] - own[k][:3, 3]) for k in range(len(own))) < 0.3
+
+
+def test_replay_carries_the_fixes():
+    own, T_frames, peer_world, peer_odom = two_robot_graph()
+    rng = np.random.default_rng(5)
+    sw = SlidingWindow()
+    for k, T in enumerate(own):
+        sw.add_keyframe(k, T, _fix(T, rng))
+        sw.add_peer_gnss("r1", peer_odom[k], _fix(peer_world[k], rng))
+    g = replay(sw.inputs, GlobalGraph())
+    err = inv(sw.frame_transform("r1")) @ g.frame_transform("r1")
+    assert np.linalg.norm(err[:3, 3]) < 0.05
+
+
+def test_the_window_keeps_a_bounded_number_of_fixes():
+    """Own fixes leave with their keyframes; a peer's fixes tie t_p and e, which stay, so only the latest
+    ``gnss_peer_fixes_kept`` stay in the graph. The frame transform is still right at the end."""
+    import gtsam
+
+    own, T_frames, peer_world, peer_odom = two_robot_graph(n=60)
+    rng, sw, counts = np.random.default_rng(6), SlidingWindow(SlidingWindowParams(gnss_peer_fixes_kept=15)), []
+    for k, T in enumerate(own):
+        sw.add_keyframe(k, T, _fix(T, rng))
+        sw.add_peer_gnss("r1", peer_odom[k], _fix(peer_world[k], rng))
+        fg = sw.smoother.getFactors()
+        counts.append(sum(isinstance(fg.at(i), gtsam.CustomFactor) for i in range(fg.size())))
+    assert max(counts) <= 10 + 15 + 2 and counts[-1] >= 10 + 15 - 2
+    err = inv(T_frames) @ sw.frame_transform("r1")
+    assert np.linalg.norm(err[:3, 3]) < 0.1
+
+
+def test_loops_own_and_peer_fixes_together_in_the_window():
+    """The combination that broke gtsam's smoother when peer fixes sat on marginalised peer keyframes."""
+    own, T_frames, peer_world, peer_odom = two_robot_graph(n=40)
+    rng, sw = np.random.default_rng(7), SlidingWindow()
+    for k, T in enumerate(own):
+        sw.add_keyframe(k, T, _fix(T, rng))
+        j = len(own) - 1 - k
+        sw.add_peer_gnss("r1", peer_odom[j], _fix(peer_world[j], rng))
+        for i in (k, max(0, k - 12)):  # one loop inside the window, one to a keyframe that left it
+            sw.add_loop("r1", i, peer_odom[len(own) - 1 - i], inv(own[i]) @ peer_world[len(own) - 1 - i])
+    err = inv(T_frames) @ sw.frame_transform("r1")
+    assert np.linalg.norm(err[:3, 3]) < 0.1
