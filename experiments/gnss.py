@@ -57,7 +57,8 @@ def table(summaries: dict, command: str) -> str:
                 "GNSS use is the initial relative pose only). Here the fixes are simulated from the ground truth "
                 "(white Gaussian noise, a fix with every scan, none lost), every keyframe's fix enters the back "
                 "end and every submap carries its fix. \"joined at\": the robot clock of the first keyframe "
-                "placed in the shared frame. ![](gnss.png)\n")
+                "placed in the shared frame (n/a where a run predates that field; without GNSS a robot joins at "
+                "its first accepted loop). ![](gnss.png)\n")
     return "\n".join(rows)
 
 

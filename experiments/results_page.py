@@ -19,7 +19,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "experiments" / "results"
 EXPERIMENTS = [  # (results file, what it reproduces, command)
-    ("ablation.md", "Han 2024, Table 1 and Figure 3", ["experiments/ablation.py"]),
+    ("ablation.md", "Han 2024, Table 1, Figure 3, Figure 4 for its four conditions", ["experiments/ablation.py"]),
     ("backend_timing.md", "Han 2024, Figure 4", ["experiments/backend_timing.py"]),
     ("bandwidth.md", "Han 2024, bandwidth of 3D / 2.5D / 2D submaps", ["experiments/bandwidth.py"]),
     ("disco.md", "Han 2024, KITTI-08 against DiSCo-SLAM", ["experiments/disco.py"]),
@@ -60,6 +60,7 @@ def page() -> str:
             continue
         body = f.read_text().replace("](", "](results/")  # figures live beside the tables
         body = body.replace("](results/http", "](http")
+        body = body.replace("\n## ", "\n### ")  # the table's own sections sit under its heading
         out += [f'\n<a id="{name.replace(".", "")}"></a>\n', body.replace("\n# ", "\n## ", 1).replace("# ", "## ", 1)]
     return "\n".join(out) + "\n"
 

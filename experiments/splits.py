@@ -59,7 +59,8 @@ def table(split: dict, pair: dict | None, frames: str, other: str, command: str)
         loops = pair.get("loops", {})
         rows += [f"## Table I: two sequences at once, r0 on the config's, r1 on {other}, frames {frames} each\n",
                  *head, *_rows(pair),
-                 f"\nLoops between the two places: {loops.get('accepted', 'n/a')} accepted, "
+                 f"\nLoops between the two places: {loops.get('candidates', 'n/a')} candidates verified, "
+                 f"{loops.get('accepted', 'n/a')} accepted, "
                  f"{loops.get('false_positive', 'n/a')} false (every one would be false). "
                  f"Paper (MIT, 2D laser, agents meeting): {PAPER_I}.\n"]
     return "\n".join(rows)

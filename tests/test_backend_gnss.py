@@ -108,8 +108,8 @@ def test_replay_carries_the_fixes():
 
 
 def test_the_window_keeps_a_bounded_number_of_fixes():
-    """Own fixes leave with their keyframes; a peer's fixes tie t_p and e, which stay, so only the latest
-    ``gnss_peer_fixes_kept`` stay in the graph. The frame transform is still right at the end."""
+    """Own fixes leave with their keyframes; a peer's fixes tie t_p and e, which stay, so past
+    ``gnss_peer_fixes_kept`` the older ones are folded into one linear factor."""
     import gtsam
 
     own, T_frames, peer_world, peer_odom = two_robot_graph(n=60)
@@ -119,9 +119,27 @@ def test_the_window_keeps_a_bounded_number_of_fixes():
         sw.add_peer_gnss("r1", peer_odom[k], _fix(peer_world[k], rng))
         fg = sw.smoother.getFactors()
         counts.append(sum(isinstance(fg.at(i), gtsam.CustomFactor) for i in range(fg.size())))
-    assert max(counts) <= 10 + 15 + 2 and counts[-1] >= 10 + 15 - 2
+    assert max(counts[30:]) <= 10 + 15 + 2 and min(counts[30:]) >= 10 + 7 - 2
+    assert list(sw._peer_fix_summary) == ["r1"]
     err = inv(T_frames) @ sw.frame_transform("r1")
     assert np.linalg.norm(err[:3, 3]) < 0.1
+
+
+@pytest.mark.parametrize("make", [lambda k: SlidingWindow(SlidingWindowParams(gnss_peer_fixes_kept=k)),
+                                  lambda k: GlobalGraph(GlobalParams(gnss_peer_fixes_kept=k)),
+                                  lambda k: GlobalGraph(GlobalParams(gnss_peer_fixes_kept=k, solver="lm"))],
+                         ids=["sliding_window", "global_isam2", "global_lm"])
+def test_folding_old_peer_fixes_keeps_their_information(make):
+    own, T_frames, peer_world, peer_odom = two_robot_graph(n=40)
+    out = []
+    for keep in (0, 8):
+        b, rng = make(keep), np.random.default_rng(8)
+        for k, T in enumerate(own):
+            b.add_keyframe(k, T, _fix(T, rng))
+            b.add_peer_gnss("r1", peer_odom[k], _fix(peer_world[k], rng))
+        out.append(b.frame_transform("r1"))
+    d = inv(out[0]) @ out[1]
+    assert np.linalg.norm(d[:3, 3]) < 0.015 and abs(np.arctan2(d[1, 0], d[0, 0])) < 5e-4  # dropping them: 0.028 m
 
 
 def test_loops_own_and_peer_fixes_together_in_the_window():

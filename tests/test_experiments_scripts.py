@@ -52,7 +52,7 @@ def test_repeatability_and_splits_on_a_tiny_input(tmp_path):
     assert "## Table II" in text and "## Table I:" in text and text.count("| r1 |") == 2
     pair = json.loads(next((tmp_path / "s").glob("two_sequences_*/summary.json")).read_text())
     assert set(pair["dataset"]["robots"]) == {"r0", "r1"}  # r1 played a sequence of its own
-    assert f"{pair['loops']['accepted']} accepted, {pair['loops']['false_positive']} false" in text
+    assert f"{pair['loops']['candidates']} candidates verified, {pair['loops']['accepted']} accepted, {pair['loops']['false_positive']} false" in text
     assert f"| r1 | {pair['robots']['r1']['length_m']:.0f} | {pair['robots']['r1']['ate_rmse_m']:.3f} |" in text
 
 
@@ -76,3 +76,19 @@ def test_the_cache_ignores_options_added_since_a_run_even_inside_lists():
     assert _same(stored, {"robots": [{"name": "r0", "stop": 10, "dataset": None}], "loops": {"k": 1, "new": 2}})
     assert not _same(stored, {"robots": [{"name": "r0", "stop": 11, "dataset": None}], "loops": {"k": 1}})
     assert not _same(stored, {"robots": [{"name": "r0", "stop": 10}, {"name": "r1"}], "loops": {"k": 1}})
+
+
+def test_gnss_on_a_tiny_input(tmp_path):
+    import gnss
+
+    cfg, runs, res = _tiny_config(tmp_path), tmp_path / "runs", tmp_path / "res"
+    gnss.main(["--config", str(cfg), "--runs", str(runs), "--out", str(res), "--workers", "2"] + TINY)
+    text = (res / "gnss.md").read_text()
+    assert (res / "gnss.png").stat().st_size > 1000
+    rtk = json.loads((runs / "gnss_rtk_noloops" / "summary.json").read_text())
+    row = next(line for line in text.splitlines() if line.startswith("| RTK, no loops |"))
+    assert f"r1 {rtk['robots']['r1']['ate_joint_rmse_m']:.2f}" in row  # read from the run
+    assert rtk["robots"]["r1"]["gnss_fixes"]["own"] > 0 and rtk["robots"]["r1"]["gnss_fixes"]["peers"] > 0
+    assert rtk["robots"]["r1"]["joined_shared_frame_at_s"] is not None and rtk["robots"]["r1"]["loops_in_backend"] == 0
+    none = json.loads((runs / "sw_25d" / "summary.json").read_text())
+    assert none["robots"]["r1"]["gnss_fixes"]["own"] == 0

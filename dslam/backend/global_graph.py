@@ -56,6 +56,9 @@ class GlobalGraph(PoseGraphBackend):
         self.values = gtsam.LevenbergMarquardtOptimizer(self.graph, self.values, self.lm).optimize()
         return list(range(first, self.graph.size()))
 
+    def _factors(self) -> gtsam.NonlinearFactorGraph:
+        return self.isam.getFactorsUnsafe() if self.params.solver is Solver.ISAM2 else self.graph
+
     def _values(self) -> gtsam.Values:
         return self.isam.calculateEstimate() if self.params.solver is Solver.ISAM2 else self.values
 

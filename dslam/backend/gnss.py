@@ -6,7 +6,11 @@ frame) says ``F * p = e * g``. For an own keyframe ``F = x_k`` and ``p = 0`` (th
 peer's keyframe ``F = t_p`` (the peer's odometry frame in ours) and ``p`` its position in the peer's frame,
 from the submap that carried the fix. So a peer's fixes place its frame in ours without any loop, the way
 RTK initialises the robots of Han et al. 2024. ``t_p`` and ``e`` never leave a sliding window, so a peer's
-fix factors are not marginalised; ``gnss_peer_fixes_kept`` bounds them (the oldest are removed).
+fix factors are not marginalised; past ``gnss_peer_fixes_kept`` the older ones are folded into one linear
+factor on ``(t_p, e)`` (gtsam ``LinearContainerFactor``), which keeps their information and bounds the
+graph. Each fold linearises every folded fix again at the current estimate: ENU coordinates are up to
+kilometres from ``e``'s origin, so a linearisation kept from an early, less certain ``e`` would be off
+by centimetres (measured: 11 cm in height on the quick windows, folding every 3 fixes).
 (Tying a peer fix to a fresh peer keyframe variable instead, marginalised with the window, trips gtsam
 4.3's IncrementalFixedLagSmoother: "Asking to remove variables from the variable index that are not
 unused", with loops and own fixes in the same window.)
@@ -78,7 +82,10 @@ class GnssGraph:
     def _init_gnss(self) -> None:
         self._gnss_own: list[tuple[int, GnssObs]] = []  # fixes waiting for ``e`` to be placed
         self._gnss_peer: dict[str, list[tuple[np.ndarray, GnssObs]]] = {}  # waiting for ``e`` or ``t_p``
-        self._peer_fix_factors: dict[str, deque[int]] = {}  # factor indices of the peer fixes in the graph
+        # a peer's fix factors in the graph: (factor index, position in the peer's frame, fix)
+        self._peer_fix_factors: dict[str, deque[tuple[int, np.ndarray, GnssObs]]] = {}
+        self._peer_fix_folded: dict[str, list[tuple[np.ndarray, GnssObs]]] = {}  # the fixes folded so far
+        self._peer_fix_summary: dict[str, int] = {}  # index of the linear factor holding them
 
     def add_peer_gnss(self, peer: str, T_odom_peer_j: np.ndarray, gnss: GnssObs, j: int | None = None) -> None:
         """The fix a peer's submap (of its keyframe ``j``) carried, of the pose ``T_odom_peer_j`` in the
@@ -95,22 +102,46 @@ class GnssGraph:
         """``T_own_enu``: the team's ENU frame in our odometry frame, or None before GNSS placed it."""
         return self._values().atPose3(E_KEY).matrix() if E_KEY in self._frames else None
 
-    def _gnss_step(self, graph, values, stamps, slots: list[tuple[str, int]]) -> None:
-        """One step; ``slots`` are the (peer, position in ``graph``) of new peer-fix factors. Past
-        ``gnss_peer_fixes_kept`` a peer's oldest fix factors are removed in the same step."""
-        keep, remove = self.params.gnss_peer_fixes_kept, []
-        for peer in {p for p, _ in slots}:
+    def _gnss_step(self, graph, values, stamps, slots: list[tuple]) -> None:
+        """One step; ``slots`` are the (peer, position in ``graph``, position in the peer's frame, fix) of
+        new peer-fix factors. Once a peer has
+        more than ``gnss_peer_fixes_kept`` fix factors, all but the newest half (and the previous summary)
+        are folded into one linear factor in the same step."""
+        keep, remove, summaries = self.params.gnss_peer_fixes_kept, [], {}
+        for peer in {slot[0] for slot in slots}:
             kept = self._peer_fix_factors.setdefault(peer, deque())
-            excess = len(kept) + sum(p == peer for p, _ in slots) - keep if keep else 0
-            remove += [kept.popleft() for _ in range(min(max(0, excess), len(kept)))]
+            if keep and len(kept) + sum(slot[0] == peer for slot in slots) > keep and len(kept) > keep // 2:
+                folded = self._peer_fix_folded.setdefault(peer, [])
+                for _ in range(len(kept) - keep // 2):
+                    i, p, obs = kept.popleft()
+                    remove.append(i)
+                    folded.append((p, obs))
+                if peer in self._peer_fix_summary:
+                    remove.append(self._peer_fix_summary.pop(peer))
+                summaries[peer] = graph.size()
+                graph.add(self._fold(peer, folded))
         idx = self._step(graph, values, stamps, remove)
-        for peer, pos in slots:
-            self._peer_fix_factors[peer].append(idx[pos])
+        for peer, pos, p, obs in slots:
+            self._peer_fix_factors[peer].append((idx[pos], p, obs))
+        for peer, pos in summaries.items():
+            self._peer_fix_summary[peer] = idx[pos]
 
-    def _tie_gnss(self, graph, values, stamps) -> list[tuple[str, int]]:
+    def _fold(self, peer: str, fixes: list[tuple[np.ndarray, GnssObs]]) -> gtsam.LinearContainerFactor:
+        """One linear factor on ``(t_p, e)``: the fix factors of ``fixes`` linearised at the current estimate."""
+        est, t_key = self._values(), self._peer_index(peer)
+        gfg = gtsam.GaussianFactorGraph()
+        for p, obs in fixes:
+            gfg.push_back(gnss_factor(t_key, p, obs, self.params.gnss_huber_k).linearize(est))
+        point = gtsam.Values()
+        for key in (t_key, E_KEY):
+            point.insert(key, est.atPose3(key))
+        return gtsam.LinearContainerFactor(gtsam.HessianFactor(gfg), point)
+
+    def _tie_gnss(self, graph, values, stamps) -> list[tuple]:
         """Add the GNSS factors that can be added: our fixes once ``e`` is placed, a peer's once ``e`` and
         its frame are. A frame is placed by a 4-DoF fit once its fixes spread over ``gnss_min_spread_m``.
-        Returns the (peer, position in ``graph``) of the peer-fix factors added."""
+        Returns the (peer, position in ``graph``, position in the peer's frame, fix) of the peer-fix factors
+        added."""
         P, slots = self.params, []
         if E_KEY not in self._frames:
             if not self._gnss_own or self.latest < 0:
@@ -134,7 +165,7 @@ class GnssGraph:
                     continue
                 self._place_frame(t_key, T_own_enu @ fit_enu(np.array([p for p, _ in fixes]), g), graph, values)
             for p, obs in fixes:
-                slots.append((peer, graph.size()))
+                slots.append((peer, graph.size(), p, obs))
                 graph.add(gnss_factor(t_key, p, obs, P.gnss_huber_k))
             fixes.clear()
         return slots

@@ -53,7 +53,8 @@ class GraphParams(BaseModel):
     # The weak prior on a frame fitted to fixes: odometry frames start level on a road (roll and pitch within
     # 0.05 rad of ENU's); yaw and offset are only the fit's start.
     gnss_frame_sigmas: Sigmas = _six([0.05, 0.05, 0.3, 5.0, 5.0, 5.0])
-    gnss_peer_fixes_kept: int = Field(0, ge=0, description="a peer's latest fixes kept in the graph (0: all)")
+    gnss_peer_fixes_kept: int = Field(0, ge=0, description="past this many, a peer's older fix factors are folded "
+                                      "into one linear factor (0: never)")
     relinearize_threshold: float = Field(0.01, gt=0, description="iSAM2: relinearise a variable past this delta")
 
 

@@ -23,8 +23,8 @@ from dslam.backend.graph import GraphParams, PoseGraphBackend, Sigmas, X, _six, 
 class SlidingWindowParams(GraphParams):
     window_keyframes: int = Field(10, ge=2)
     reentry_sigmas: Sigmas = _six([0.005] * 3 + [0.1] * 3)
-    # A peer's fixes tie t_p and e, which never leave the window, so they are not marginalised: the latest
-    # 20 (about 80 m of the peer's path) are kept and older ones removed.
+    # A peer's fixes tie t_p and e, which never leave the window, so they are not marginalised: past 20
+    # (about 80 m of the peer's path) the older ones are folded into one linear factor.
     gnss_peer_fixes_kept: int = Field(20, ge=0)
 
 
@@ -61,6 +61,9 @@ class SlidingWindow(PoseGraphBackend):
         for k in range(max(0, self.latest - self.params.window_keyframes + 1), self.latest + 1):
             if est.exists(X(k)):
                 self.estimate[k] = est.atPose3(X(k)).matrix()
+
+    def _factors(self) -> gtsam.NonlinearFactorGraph:
+        return self.smoother.getFactors()
 
     def _removable(self, idx) -> bool:
         factors = self.smoother.getFactors()
