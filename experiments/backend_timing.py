@@ -87,12 +87,12 @@ def plot(results: dict, path: Path) -> None:
     plt.close(fig)
 
 
-def main() -> None:
+def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", type=Path, default=Path("configs/kitti08_2robots.yaml"))
     ap.add_argument("--set", dest="overrides", action="append", default=[], help="dotted.key=value")
     ap.add_argument("--out", type=Path, default=Path("experiments/results"))
-    a = ap.parse_args()
+    a = ap.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
     results = run(a.config, a.overrides, a.out)
     command = "python experiments/backend_timing.py --config " + str(a.config) + "".join(

@@ -92,3 +92,16 @@ def test_gnss_on_a_tiny_input(tmp_path):
     assert rtk["robots"]["r1"]["joined_shared_frame_at_s"] is not None and rtk["robots"]["r1"]["loops_in_backend"] == 0
     none = json.loads((runs / "sw_25d" / "summary.json").read_text())
     assert none["robots"]["r1"]["gnss_fixes"]["own"] == 0
+
+
+def test_backend_timing_on_a_tiny_input(tmp_path):
+    import backend_timing
+
+    cfg, res = _tiny_config(tmp_path), tmp_path / "res"
+    backend_timing.main(["--config", str(cfg), "--out", str(res)] + [a for o in TINY[1::2] for a in ("--set", o)])
+    text = (res / "backend_timing.md").read_text()
+    rows = [line for line in text.splitlines() if line.startswith(("| sliding", "| global"))]
+    assert len(rows) == 6 and (res / "backend_timing.png").stat().st_size > 1000  # 3 back ends x 2 robots
+    s = json.loads((res / "run_backend_timing" / "summary.json").read_text())
+    steps = len(s["timing"]["backend_step_ms"]["r0"]["series"])
+    assert all(f"| r0 | {steps} |" in r for r in rows if "| r0 |" in r)  # every back end replayed every step
