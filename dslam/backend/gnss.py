@@ -47,21 +47,25 @@ def gnss_error(T_own_F: np.ndarray, T_own_enu: np.ndarray, p_F: np.ndarray, g_en
     return err, H_F, H_e
 
 
-def gnss_factor(frame_key: int, p_F: np.ndarray, obs: GnssObs, huber_k: float) -> gtsam.CustomFactor:
-    """A robust factor between frame variable ``frame_key`` and ``e`` for one fix (sigmas from the fix)."""
+def gnss_factor(frame_key: int, p_F: np.ndarray, obs: GnssObs, huber_k: float,
+                T_own_enu: np.ndarray | None = None) -> gtsam.CustomFactor:
+    """A robust factor between frame variable ``frame_key`` and ``e`` for one fix (sigmas from the fix);
+    with ``T_own_enu`` given, a factor on ``frame_key`` alone with ``e`` held there."""
     noise = gtsam.noiseModel.Robust.Create(gtsam.noiseModel.mEstimator.Huber.Create(huber_k),
                                            gtsam.noiseModel.Diagonal.Sigmas(np.asarray(obs.sigmas, float)))
     p_F, g = np.asarray(p_F, float), np.asarray(obs.p_enu, float)
 
     def error(this: gtsam.CustomFactor, values: gtsam.Values, H):
         T_F = values.atPose3(this.keys()[0]).matrix()
-        T_e = values.atPose3(this.keys()[1]).matrix()
+        T_e = values.atPose3(this.keys()[1]).matrix() if T_own_enu is None else T_own_enu
         err, H_F, H_e = gnss_error(T_F, T_e, p_F, g, jacobians=H is not None)
         if H is not None:
-            H[0], H[1] = H_F, H_e
+            H[0] = H_F
+            if T_own_enu is None:
+                H[1] = H_e
         return err
 
-    return gtsam.CustomFactor(noise, [frame_key, E_KEY], error)
+    return gtsam.CustomFactor(noise, [frame_key] if T_own_enu is not None else [frame_key, E_KEY], error)
 
 
 def spread_m(points: np.ndarray) -> float:
@@ -131,9 +135,9 @@ class GnssGraph:
         est, t_key = self._values(), self._peer_index(peer)
         gfg = gtsam.GaussianFactorGraph()
         for p, obs in fixes:
-            gfg.push_back(gnss_factor(t_key, p, obs, self.params.gnss_huber_k).linearize(est))
+            gfg.push_back(self._peer_fix_factor(t_key, p, obs, est.atPose3(E_KEY).matrix()).linearize(est))
         point = gtsam.Values()
-        for key in (t_key, E_KEY):
+        for key in (t_key,) if not self.params.gnss_peer_fixes_move_enu else (t_key, E_KEY):
             point.insert(key, est.atPose3(key))
         return gtsam.LinearContainerFactor(gtsam.HessianFactor(gfg), point)
 
@@ -166,9 +170,15 @@ class GnssGraph:
                 self._place_frame(t_key, T_own_enu @ fit_enu(np.array([p for p, _ in fixes]), g), graph, values)
             for p, obs in fixes:
                 slots.append((peer, graph.size(), p, obs))
-                graph.add(gnss_factor(t_key, p, obs, P.gnss_huber_k))
+                graph.add(self._peer_fix_factor(t_key, p, obs, T_own_enu))
             fixes.clear()
         return slots
+
+    def _peer_fix_factor(self, t_key: int, p: np.ndarray, obs: GnssObs, T_own_enu: np.ndarray):
+        """A peer's fix on ``(t_p, e)``, or, without ``gnss_peer_fixes_move_enu``, on ``t_p`` alone with ``e``
+        held at its current estimate (then only our own fixes move ``e``)."""
+        held = None if self.params.gnss_peer_fixes_move_enu else T_own_enu
+        return gnss_factor(t_key, p, obs, self.params.gnss_huber_k, held)
 
     def _place_frame(self, key: int, T_own_frame: np.ndarray, graph, values) -> None:
         values.insert(key, gtsam.Pose3(T_own_frame))
