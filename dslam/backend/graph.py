@@ -55,8 +55,10 @@ class GraphParams(BaseModel):
     gnss_frame_sigmas: Sigmas = _six([0.05, 0.05, 0.3, 5.0, 5.0, 5.0])
     gnss_peer_fixes_kept: int = Field(0, ge=0, description="past this many, a peer's older fix factors are folded "
                                       "into one linear factor (0: never)")
-    gnss_peer_fixes_move_enu: bool = Field(True, description="a peer's fixes constrain e too (false: t_p only, "
-                                           "e held at its estimate)")
+    # A peer's fixes constrain t_p only, with e held at its estimate: a rigid t_p cannot fit a peer's whole
+    # path, and letting its fixes move e as well dragged our own trajectory (full KITTI-08 run with RTK and
+    # no loops, joint ATE 0.18 / 0.44 m against 0.03 / 0.08 m held; experiments/gnss.py).
+    gnss_peer_fixes_move_enu: bool = Field(False, description="a peer's fixes constrain e too")
     relinearize_threshold: float = Field(0.01, gt=0, description="iSAM2: relinearise a variable past this delta")
 
 
