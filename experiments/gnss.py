@@ -3,8 +3,8 @@
     python experiments/gnss.py [--config configs/kitti08_2robots.yaml] [--data KITTI_ROOT]
 
 Conditions: no GNSS (the ablation's ``sw_25d``, shared through the cache); simulated RTK fixes (3 cm / 6 cm)
-with and without the inter-robot loops (and without loops, a peer's fixes also moving ``e``:
-``gnss_peer_fixes_move_enu: true``, the first design); a standard receiver (1.5 m / 3 m) with loops; and RTK with the
+with and without the inter-robot loops, a peer's fixes moving ``e`` (the default) or holding it
+(``gnss_peer_fixes_move_enu: false``); a standard receiver (1.5 m / 3 m) with loops; and RTK with the
 submaps carrying the odometry pose instead of the back end's estimate (``comm.pose``), which shows why the
 GNSS conditions send the estimate. The GNSS runs leave the global map out (it does not feed back into the
 trajectories). Writes ``gnss.md`` and ``gnss.png`` (trajectories in the shared frame).
@@ -23,14 +23,16 @@ from plots import shared_frame_panels  # noqa: E402
 RTK = ["gnss.simulate=true", "gnss.sigma_h_m=0.03", "gnss.sigma_v_m=0.06"]
 STANDARD = ["gnss.simulate=true", "gnss.sigma_h_m=1.5", "gnss.sigma_v_m=3.0"]
 GNSS_RUN = ["mapping.enabled=false", "comm.pose=estimate"]
+HOLD_E = ["backend.sliding_window.gnss_peer_fixes_move_enu=false", "backend.global_graph.gnss_peer_fixes_move_enu=false"]
 CONDITIONS = {  # name: (label, overrides)
     "sw_25d": ("no GNSS (loops only)", ["backend.kind=sliding_window", "comm.send=[2.5d]"]),
-    "gnss_rtk": ("RTK + loops", RTK + GNSS_RUN),
-    "gnss_rtk_noloops_held": ("RTK, no loops", RTK + GNSS_RUN + ["loops.enabled=false"]),
-    "gnss_rtk_noloops": ("RTK, no loops, peer fixes also move e", RTK + GNSS_RUN + [
+    "gnss_rtk": ("RTK + loops, peer fixes hold e", RTK + GNSS_RUN + HOLD_E),
+    "gnss_rtk_noloops": ("RTK, no loops", RTK + GNSS_RUN + [
         "loops.enabled=false", "backend.sliding_window.gnss_peer_fixes_move_enu=true"]),
-    "gnss_standard": ("standard GNSS + loops", STANDARD + GNSS_RUN),
-    "gnss_rtk_odompose": ("RTK + loops, odometry pose sent", RTK + ["mapping.enabled=false", "comm.pose=odometry"]),
+    "gnss_rtk_noloops_held": ("RTK, no loops, peer fixes hold e", RTK + GNSS_RUN + ["loops.enabled=false"] + HOLD_E),
+    "gnss_standard": ("standard GNSS + loops, peer fixes hold e", STANDARD + GNSS_RUN + HOLD_E),
+    "gnss_rtk_odompose": ("RTK + loops, odometry pose sent, peer fixes hold e",
+                          RTK + ["mapping.enabled=false", "comm.pose=odometry"] + HOLD_E),
 }
 
 

@@ -132,7 +132,7 @@ def test_the_window_keeps_a_bounded_number_of_fixes():
                          ids=["sliding_window", "global_isam2", "global_lm"])
 def test_folding_old_peer_fixes_keeps_their_information(make):
     """With a peer's fixes on (t_p, e), folding is a re-linearisation of the same factors. (With e held,
-    the default, a fold also conditions the folded fixes on the current e, so it is not the same problem.)"""
+    the option, a fold also conditions the folded fixes on the current e, so it is not the same problem.)"""
     own, T_frames, peer_world, peer_odom = two_robot_graph(n=40)
     out = []
     for keep in (0, 8):
@@ -159,11 +159,11 @@ def test_loops_own_and_peer_fixes_together_in_the_window():
     assert np.linalg.norm(err[:3, 3]) < 0.1
 
 
-@pytest.mark.parametrize("backend", [SlidingWindow(SlidingWindowParams(gnss_peer_fixes_move_enu=True)),
-                                     GlobalGraph(GlobalParams(gnss_peer_fixes_move_enu=True))],
+@pytest.mark.parametrize("backend", [SlidingWindow(SlidingWindowParams(gnss_peer_fixes_move_enu=False)),
+                                     GlobalGraph(GlobalParams(gnss_peer_fixes_move_enu=False))],
                          ids=["sliding_window", "global"])
-def test_peer_fixes_that_also_move_e_place_the_peer_frame(backend):
-    """The first design (a peer's fixes on (t_p, e)), kept as an option."""
+def test_peer_fixes_held_on_e_place_the_peer_frame(backend):
+    """The option of a peer's fixes on t_p alone, with e held at its estimate."""
     own, T_frames, peer_world, peer_odom = two_robot_graph()
     rng = np.random.default_rng(9)
     for k, T in enumerate(own):

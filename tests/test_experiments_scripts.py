@@ -85,7 +85,7 @@ def test_gnss_on_a_tiny_input(tmp_path):
     gnss.main(["--config", str(cfg), "--runs", str(runs), "--out", str(res), "--workers", "2"] + TINY)
     text = (res / "gnss.md").read_text()
     assert (res / "gnss.png").stat().st_size > 1000
-    rtk = json.loads((runs / "gnss_rtk_noloops_held" / "summary.json").read_text())
+    rtk = json.loads((runs / "gnss_rtk_noloops" / "summary.json").read_text())
     row = next(line for line in text.splitlines() if line.startswith("| RTK, no loops |"))
     assert f"r1 {rtk['robots']['r1']['ate_joint_rmse_m']:.2f}" in row  # read from the run
     assert rtk["robots"]["r1"]["gnss_fixes"]["own"] > 0 and rtk["robots"]["r1"]["gnss_fixes"]["peers"] > 0

@@ -81,8 +81,8 @@ def test_fixes_put_robots_in_one_frame_without_loops(tiny_sim_static):
         est = robot.backend.trajectory()
         errs = [np.linalg.norm((T_enu_r0 @ T_r0_robot @ est[kf.id])[:3, 3] - view.gt_world[kf.frame_index][:3, 3])
                 for kf in robot.keyframes]
-        # measured medians of r1: 0.15 m with e held in r0's peer-fix factors (the default), 0.03 m with
-        # peer fixes also moving e; the full KITTI-08 run favours holding e (see experiments/gnss.py)
+        # measured medians of r1: 0.03 m with peer fixes moving e (the default), 0.15 m with e held in r0's
+        # peer-fix factors (the option)
         assert np.median(errs) < 0.25, (robot.name, errs)
     assert r1.T_reference_own() is not None
     # without the mode nothing joins

@@ -55,10 +55,10 @@ class GraphParams(BaseModel):
     gnss_frame_sigmas: Sigmas = _six([0.05, 0.05, 0.3, 5.0, 5.0, 5.0])
     gnss_peer_fixes_kept: int = Field(0, ge=0, description="past this many, a peer's older fix factors are folded "
                                       "into one linear factor (0: never)")
-    # A peer's fixes constrain t_p only, with e held at its estimate: a rigid t_p cannot fit a peer's whole
-    # path, and letting its fixes move e as well dragged our own trajectory (full KITTI-08 run with RTK and
-    # no loops, joint ATE 0.18 / 0.44 m against 0.03 / 0.08 m held; experiments/gnss.py).
-    gnss_peer_fixes_move_enu: bool = Field(False, description="a peer's fixes constrain e too")
+    # A peer's fixes on (t_p, e), or (false) on t_p alone with e held at its estimate. On the full KITTI-08
+    # run with RTK (experiments/gnss.py): with loops, joint 0.09 / 0.15 m moving e against 1.07 / 0.37 m held;
+    # without loops, 0.18 / 0.44 m against 0.03 / 0.08 m held. The default is the mode with loops.
+    gnss_peer_fixes_move_enu: bool = Field(True, description="a peer's fixes constrain e too")
     relinearize_threshold: float = Field(0.01, gt=0, description="iSAM2: relinearise a variable past this delta")
 
 
