@@ -45,7 +45,8 @@ def test_jacobians_match_numeric_differentiation():
         assert np.allclose(H, num, atol=1e-5)
 
 
-@pytest.mark.parametrize("backend", _backends(), ids=["sliding_window", "global"])
+@pytest.mark.parametrize("backend", _backends() + _backends(gnss_peer_fixes_move_enu=False),
+                         ids=["sliding_window", "global", "sliding_window_e_held", "global_e_held"])
 def test_fixes_place_a_peer_frame_without_any_loop(backend):
     own, T_frames, peer_world, peer_odom = two_robot_graph()
     rng = np.random.default_rng(1)
@@ -157,17 +158,3 @@ def test_loops_own_and_peer_fixes_together_in_the_window():
             sw.add_loop("r1", i, peer_odom[len(own) - 1 - i], inv(own[i]) @ peer_world[len(own) - 1 - i])
     err = inv(T_frames) @ sw.frame_transform("r1")
     assert np.linalg.norm(err[:3, 3]) < 0.1
-
-
-@pytest.mark.parametrize("backend", [SlidingWindow(SlidingWindowParams(gnss_peer_fixes_move_enu=False)),
-                                     GlobalGraph(GlobalParams(gnss_peer_fixes_move_enu=False))],
-                         ids=["sliding_window", "global"])
-def test_peer_fixes_held_on_e_place_the_peer_frame(backend):
-    """The option of a peer's fixes on t_p alone, with e held at its estimate."""
-    own, T_frames, peer_world, peer_odom = two_robot_graph()
-    rng = np.random.default_rng(9)
-    for k, T in enumerate(own):
-        backend.add_keyframe(k, T, _fix(T, rng))
-        backend.add_peer_gnss("r1", peer_odom[k], _fix(peer_world[k], rng))
-    err = inv(T_frames) @ backend.frame_transform("r1")
-    assert np.linalg.norm(err[:3, 3]) < 0.1 and abs(np.arctan2(err[1, 0], err[0, 0])) < 0.005
