@@ -125,7 +125,7 @@ class Robot:
         self.journal.message(sender, payload, t)
         if self.backend is not None and (fix := self._gnss(msg.header.gnss)) is not None:
             t0 = time.perf_counter()
-            self.backend.add_peer_gnss(sender, msg.header.T_odom_lidar, fix, msg.header.keyframe_id)
+            self.backend.add_peer_gnss(sender, msg.header.T_odom_lidar, fix)
             self.stages_s["backend"] += time.perf_counter() - t0
         if isinstance(msg, (Submap25D, Submap2D)):
             if isinstance(msg, Submap25D):

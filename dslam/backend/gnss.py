@@ -74,11 +74,6 @@ def spread_m(points: np.ndarray) -> float:
     return float(np.linalg.norm(p[:, :2] - p[0, :2], axis=1).max()) if len(p) else 0.0
 
 
-def fit_enu(p_F: np.ndarray, g_enu: np.ndarray) -> np.ndarray:
-    """``T_enu_F``: 4-DoF fit of positions (N, 3) in frame F onto their fixes (N, 3) in ``enu``."""
-    return align_xyz_yaw(np.asarray(p_F, float), np.asarray(g_enu, float))
-
-
 class GnssGraph:
     """The GNSS part of :class:`dslam.backend.graph.PoseGraphBackend` (a mixin: it uses the back end's
     ``params``, ``inputs``, ``peers``, ``_frames``, ``_own_key``, ``_values`` and ``_step``)."""
@@ -91,10 +86,9 @@ class GnssGraph:
         self._peer_fix_folded: dict[str, list[tuple[np.ndarray, GnssObs]]] = {}  # the fixes folded so far
         self._peer_fix_summary: dict[str, int] = {}  # index of the linear factor holding them
 
-    def add_peer_gnss(self, peer: str, T_odom_peer_j: np.ndarray, gnss: GnssObs, j: int | None = None) -> None:
-        """The fix a peer's submap (of its keyframe ``j``) carried, of the pose ``T_odom_peer_j`` in the
-        peer's odometry frame."""
-        self.inputs.append(("peer_gnss", peer, T_odom_peer_j, gnss, j))
+    def add_peer_gnss(self, peer: str, T_odom_peer_j: np.ndarray, gnss: GnssObs) -> None:
+        """The fix a peer's submap carried, of the pose ``T_odom_peer_j`` in the peer's odometry frame."""
+        self.inputs.append(("peer_gnss", peer, T_odom_peer_j, gnss))
         self._peer_index(peer)
         self._gnss_peer.setdefault(peer, []).append((np.asarray(T_odom_peer_j, float)[:3, 3].copy(), gnss))
         graph, values, stamps = gtsam.NonlinearFactorGraph(), gtsam.Values(), {}
@@ -133,9 +127,9 @@ class GnssGraph:
     def _fold(self, peer: str, fixes: list[tuple[np.ndarray, GnssObs]]) -> gtsam.LinearContainerFactor:
         """One linear factor on ``(t_p, e)``: the fix factors of ``fixes`` linearised at the current estimate."""
         est, t_key = self._values(), self._peer_index(peer)
-        gfg = gtsam.GaussianFactorGraph()
+        T_own_enu, gfg = est.atPose3(E_KEY).matrix(), gtsam.GaussianFactorGraph()
         for p, obs in fixes:
-            gfg.push_back(self._peer_fix_factor(t_key, p, obs, est.atPose3(E_KEY).matrix()).linearize(est))
+            gfg.push_back(self._peer_fix_factor(t_key, p, obs, T_own_enu).linearize(est))
         point = gtsam.Values()
         for key in (t_key,) if not self.params.gnss_peer_fixes_move_enu else (t_key, E_KEY):
             point.insert(key, est.atPose3(key))
@@ -154,7 +148,7 @@ class GnssGraph:
             if spread_m(g) < P.gnss_min_spread_m:
                 return slots
             p = np.array([self.estimate[k][:3, 3] for k, _ in self._gnss_own])
-            self._place_frame(E_KEY, inv(fit_enu(p, g)), graph, values)
+            self._place_frame(E_KEY, inv(align_xyz_yaw(p, g)), graph, values)  # T_enu_own fitted
         for k, obs in self._gnss_own:
             graph.add(gnss_factor(self._own_key(k, graph, values, stamps), np.zeros(3), obs, P.gnss_huber_k))
         self._gnss_own.clear()
@@ -167,7 +161,7 @@ class GnssGraph:
                 g = np.array([o.p_enu for _, o in fixes])
                 if spread_m(g) < P.gnss_min_spread_m:
                     continue
-                self._place_frame(t_key, T_own_enu @ fit_enu(np.array([p for p, _ in fixes]), g), graph, values)
+                self._place_frame(t_key, T_own_enu @ align_xyz_yaw(np.array([p for p, _ in fixes]), g), graph, values)
             for p, obs in fixes:
                 slots.append((peer, graph.size(), p, obs))
                 graph.add(self._peer_fix_factor(t_key, p, obs, T_own_enu))
