@@ -21,6 +21,7 @@ import json
 import logging
 import os
 import struct
+from dataclasses import astuple
 from pathlib import Path
 
 import numpy as np
@@ -55,8 +56,7 @@ class Journal:
         if kf.labels is not None:
             arrays["labels"] = kf.labels
         if kf.gnss is not None:
-            g = kf.gnss
-            arrays["gnss"] = np.array([g.lat_deg, g.lon_deg, g.alt_m, g.sigma_h_m, g.sigma_v_m])
+            arrays["gnss"] = np.array(astuple(kf.gnss))
         self._append(KEYFRAME, _npz(**arrays))
 
     def message(self, sender: str, payload: bytes, t: float) -> None:
