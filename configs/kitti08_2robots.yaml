@@ -5,6 +5,7 @@ name: kitti08_2robots
 dataset:
   kind: sim
   sim:
+    realism: kitti  # the HDL-64E and the suburb as they are (dslam.sim.realism); ideal: the bare world
     trajectory: ../../shared/kitti_odometry_gt/08.txt
     calib: ../../shared/kitti_odometry_gt/08_calib.txt
     times: ../../shared/kitti_odometry_gt/08_times.txt

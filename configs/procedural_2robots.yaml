@@ -4,6 +4,7 @@ name: procedural_2robots
 dataset:
   kind: sim
   sim:
+    realism: kitti  # the HDL-64E and the suburb as they are (dslam.sim.realism); ideal: the bare world
     trajectory: procedural
 robots:
   - {name: r0, start: 0, stop: 1150}

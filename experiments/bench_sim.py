@@ -36,21 +36,25 @@ def main() -> None:
     lines = [f"# Simulator benchmark ({cfg.name})", "",
              f"Command: `python experiments/bench_sim.py --config {config.name} --frames {args.frames}"
              f"{' --odometry' if args.odometry else ''}`, {os.cpu_count()} cores.", ""]
-    t0 = time.perf_counter()
-    ds = build_dataset(cfg.dataset)
-    build_s = time.perf_counter() - t0
-    lines += [f"World: {ds.world.counts}, built (with levelling) in {build_s:.1f} s.", "",
-              "| traffic | scans | median ms | scans/s (median) | mean ms | scans/s (mean) | p95 ms "
-              "| points/scan | dynamic |",
-              "|---|---|---|---|---|---|---|---|---|"]
-    for traffic in (True, False):
-        d = (ds if traffic
-             else build_dataset(load_config(config, ["dataset.sim.traffic_enabled=false"]).dataset))
-        b = bench_render(d, args.frames)
-        lines.append(f"| {'on' if traffic else 'off'} | {b.frames} | {b.median_ms:.1f} | "
-                     f"{1000 / b.median_ms:.1f} | {b.mean_ms:.1f} | {b.scans_per_s:.1f} | {b.p95_ms:.1f} | "
-                     f"{b.points_mean:.0f} | {100 * b.dynamic_share:.2f}% |")
+    lines += ["| realism | world | built in [s] | traffic | scans | median ms | scans/s (median) | mean ms "
+              "| scans/s (mean) | p95 ms | points/scan | dynamic |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    worlds = []
+    for realism in ("ideal", "kitti"):  # side by side in one run: the machine's load moves both alike
+        for traffic in (True, False):
+            t0 = time.perf_counter()
+            ds = build_dataset(load_config(config, [f"dataset.sim.realism={realism}",
+                                                    f"dataset.sim.traffic_enabled={str(traffic).lower()}"]).dataset)
+            build_s = time.perf_counter() - t0
+            b = bench_render(ds, args.frames)
+            lines.append(f"| {realism} | {ds.world.counts['triangles']} triangles | {build_s:.1f} | "
+                         f"{'on' if traffic else 'off'} | {b.frames} | {b.median_ms:.1f} | "
+                         f"{1000 / b.median_ms:.1f} | {b.mean_ms:.1f} | {b.scans_per_s:.1f} | "
+                         f"{b.p95_ms:.1f} | {b.points_mean:.0f} | {100 * b.dynamic_share:.2f}% |")
+        worlds.append(f"- {realism}: {ds.world.counts}")
+    lines += ["", "Worlds (object counts; the build includes levelling):", "", *worlds]
     if args.odometry:
+        ds = build_dataset(cfg.dataset)
         full = load_config(config, [f"robots=[{{name: full, start: 0, stop: {len(ds)}}}]",
                                     "name=full_sequence"])
         s = Pipeline(full, Path("results") / "bench_full_sequence").run()

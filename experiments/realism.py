@@ -24,6 +24,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from common import ROOT, Condition, command_line, fmt, parser, publish, run_conditions  # noqa: E402
 
+from dslam.sim.params import WorldParams  # noqa: E402
+from dslam.sim.realism import KITTI_WORLD  # noqa: E402
+
 # KISS-ICP (Vizzo et al. 2023), KITTI odometry training sequences, translational error in %
 PUBLISHED = {"00": 0.52, "01": 0.63, "02": 0.51, "03": 0.66, "04": 0.36, "05": 0.31, "06": 0.26, "07": 0.33,
              "08": 0.82, "09": 0.50, "10": 0.56}
@@ -38,6 +41,11 @@ EFFECTS = {  # each switched off alone, on 08
     "detection level": [f"{E}.returns.detection_level=null"],
     "mixed returns": [f"{E}.returns.mixed_returns=false"],
     "canopy penetration": [f"{E}.returns.canopy_penetration=false"],
+    "rough-surface backscatter": [f"{E}.returns.roughness_rad=0"],
+    # the world: back to the bare first world's content, and parked cars that stay
+    "suburb content": [f"dataset.sim.world.{k}={WorldParams.model_fields[k].default}"
+                       for k in KITTI_WORLD if k != "parking_stay_mean_min"],
+    "parked cars changing": ["dataset.sim.world.parking_stay_mean_min=null"],
 }
 FRONT_END = ["loops.enabled=false", "backend.enabled=false", "mapping.enabled=false", "eval.plot=false",
              "comm.measure=[]", "dataset.sim.realism=kitti"]

@@ -10,6 +10,7 @@ from dslam.core.geometry import inv, make_T, rot_z, se2_to_T
 from dslam.datasets import kitti_format as kf
 from dslam.grids.synthetic import box_scene, grid_seen_from  # noqa: F401  (the tests use them from here)
 from dslam.sim.params import SensorParams, TrafficParams, WorldParams
+from dslam.sim.realism import KITTI_WORLD
 from dslam.sim.routes import RouteParams, procedural_route
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -19,6 +20,7 @@ KITTI_GT = SHARED / "kitti_odometry_gt"
 TINY_ROUTE = RouteParams(block_m=50.0, waypoints=[(0, 0), (2, 0), (2, 1), (0, 1), (0, 0), (1, 0), (1, 1)])
 TINY_SENSOR = SensorParams(beams=32, azimuth_steps=1024)
 TINY_WORLD = WorldParams(ground_radius_m=50.0)
+SUBURB_WORLD = TINY_WORLD.model_copy(update=KITTI_WORLD)  # the kitti preset's suburb, on the tiny area
 
 
 def tiny_route() -> tuple[np.ndarray, np.ndarray]:

@@ -15,8 +15,9 @@ def _tiny_config(tmp_path):
         "name": "tiny",
         "dataset": {"kind": "sim", "sim": {"trajectory": "procedural",
                                            "route": TINY_ROUTE.model_dump(mode="json"),
-                                           "sensor": TINY_SENSOR.model_dump(mode="json"),
-                                           "world": TINY_WORLD.model_dump(mode="json")}},
+                                           # only what they set: a realism preset fills the rest
+                                           "sensor": TINY_SENSOR.model_dump(mode="json", exclude_unset=True),
+                                           "world": TINY_WORLD.model_dump(mode="json", exclude_unset=True)}},
         "robots": [{"name": "r0", "start": 0, "stop": 60},
                    {"name": "r1", "start": 70, "stop": 120, "reverse": True}],
     }

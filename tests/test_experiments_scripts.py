@@ -135,5 +135,22 @@ def test_realism_on_a_tiny_input(tmp_path):
     sim = json.loads((runs / "seq08" / "summary.json").read_text())["robots"]["r0"]
     assert f"| 08 | {sim['rpe_trans_percent']:.2f} | 0.82 |" in text  # read from the run, never typed in
     assert "| canopy penetration |" in text and "| rolling sweep |" in text  # the effects, one at a time
-    assert json.loads((runs / "seq08" / "resolved.json").read_text())["dataset"]["sim"]["realism"] == "kitti"
+    resolved = json.loads((runs / "seq08" / "resolved.json").read_text())["dataset"]["sim"]
+    calibration = resolved["sensor"]["effects"]["calibration"]
+    assert resolved["realism"] == "kitti" and calibration["vertical_error_deg"] < 0  # the preset applies
+    assert "| suburb content |" in text and "| parked cars changing |" in text
     assert (res / "realism_scan.png").stat().st_size > 1000
+
+
+def test_presets_on_a_tiny_input(tmp_path):
+    import presets
+
+    res, runs = tmp_path / "res", tmp_path / "runs"
+    presets.main(["--config", str(_tiny_config(tmp_path)), "--runs", str(runs), "--out", str(res),
+                  "--workers", "2"] + TINY)
+    text = (res / "presets.md").read_text()
+    ideal, kitti = (json.loads((runs / f"demo_{p}" / "summary.json").read_text()) for p in ("ideal", "kitti"))
+    assert ideal["robots"]["r0"]["points_per_scan"] != kitti["robots"]["r0"]["points_per_scan"]
+    r0 = [f"{s['robots']['r0']['rpe_trans_percent']:.3f}" for s in (ideal, kitti)]
+    assert f"| r0: odometry drift (RPE) [%] | {r0[0]} | {r0[1]} |" in text  # read from both runs
+    assert "| loops accepted / false |" in text

@@ -1,6 +1,6 @@
 import numpy as np
 
-from dslam.sim.lidar import DYNAMIC, Lidar, make_scene, ray_directions
+from dslam.sim.lidar import DYNAMIC, Lidar, Overlay, make_scene, ray_directions
 from dslam.sim.params import SensorParams
 from dslam.sim.primitives import MeshBuilder
 
@@ -57,12 +57,12 @@ def test_moving_box_is_labelled_dynamic_and_cone_selection_is_exact():
     car.boxes(np.array([[10.0, -4.0]]), 0.3, np.array([[4.4, 1.8, 1.0]]), 0.3)
     dyn = make_scene(*car.arrays())
     centre = np.array([[10.0, -4.0, 1.0]])
-    scan = lidar.render(_floor_and_wall(), T, 0, dyn, centre, dynamic_radius_m=3.5)
+    scan = lidar.render(_floor_and_wall(), T, 0, Overlay(dyn, centre, 3.5))
     pts, labels = scan.points, scan.labels
     moving = pts[labels == DYNAMIC]
     assert len(moving) > 50
     assert np.all(np.abs(moving[:, 0] - 10.0) < 3.0) and np.all(np.abs(moving[:, 1] + 4.0) < 3.0)
     # the cone window contains every ray that hits the car
-    all_rays = lidar._rays(T)
+    all_rays = lidar.world_rays(T)
     hits = np.flatnonzero(np.isfinite(lidar._cast(dyn, all_rays)))
     assert set(hits) <= set(lidar.rays_near(T, centre, 3.5))

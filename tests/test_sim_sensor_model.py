@@ -13,6 +13,7 @@ from dslam.sim.sensor_model import (
     SensorEffects,
     Sweep,
     SweepMode,
+    backscatter,
     incidence_sigma,
     laser_offsets,
     mix_edges,
@@ -129,6 +130,24 @@ def test_the_detection_threshold_follows_the_datasheets_ranges():
     assert return_probability(np.array([10.0]), one, one, glass, Returns())[0] == 1.0
 
 
+def test_rough_ground_returns_farther_than_a_lambertian_one():
+    """Oren-Nayar backscatter: Lambert's cos for a smooth surface; a rough one (0.5 rad, as the kitti
+    preset) sends back several times more at grazing incidence, so asphalt seen from 1.73 m returns to
+    about 30 m (real KITTI scans keep ground rings that far), where a Lambertian one stops before 20 m."""
+    c = np.cos(np.deg2rad([0.0, 60.0, 85.0]))
+    assert np.allclose(backscatter(c, 0.0), c)
+    rough = backscatter(c, 0.5)
+    assert np.isclose(rough[0], 1.0) and rough[2] > 4 * c[2]  # the datasheet's normal incidence kept
+    r = np.array([20.0, 30.0])
+    on_ground = 1.73 / r  # cos of the incidence on flat ground from the sensor's height
+    road, diffuse = np.full(2, 0.10), np.zeros(2, bool)
+    lambert = return_probability(r, on_ground, road, diffuse, Returns(detection_level=4e-5))
+    rough = Returns(detection_level=4e-5, roughness_rad=0.5)
+    oren_nayar = return_probability(r, on_ground, road, diffuse, rough)
+    assert lambert[0] < 0.1 and lambert[1] < 0.01
+    assert oren_nayar[0] > 0.95 and oren_nayar[1] > 0.4
+
+
 def test_dark_far_surfaces_return_less_than_near_bright_ones():
     p = _sensor(returns=Returns(detection_level=0.10 / 50**2))
     near_bright, s1 = _wall(20.0, Surface.FOLIAGE)
@@ -142,10 +161,15 @@ def test_mixed_returns_lie_between_the_two_surfaces_at_a_depth_edge():
     beams, steps = 4, 2000
     grid = np.full((beams, steps), 10.0)
     grid[:, steps // 2:] = 30.0
-    out = mix_edges(grid.ravel(), beams, 2.0, steps, 0.5, np.random.default_rng(0)).reshape(beams, steps)
+    flat, mixed, nearer = mix_edges(grid.ravel(), beams, 2.0, steps, 0.5, np.random.default_rng(0))
+    out = flat.reshape(beams, steps)
     between = (out > 10.0) & (out < 30.0)
     assert 0 < between.sum() <= 2 * beams  # only at the two edges of each beam (the step and the wrap)
     assert np.array_equal(out[~between], grid[~between])
+    assert set(mixed) == set(np.flatnonzero(between))
+    # each mixed ray is told the surface it lies nearer: the one whose range is closer to its own
+    near = grid.ravel()[nearer]
+    assert np.all(np.abs(flat[mixed] - near) <= np.abs(flat[mixed] - (40.0 - near)) + 1e-9)
 
 
 def test_canopy_returns_spread_in_depth_and_differ_from_scan_to_scan():
@@ -181,6 +205,10 @@ def test_both_presets_resolve_and_a_bad_realism_setting_names_its_key():
     kitti = validate({"robots": robots, "dataset": {"sim": {"realism": "kitti"}}}).dataset.sim
     assert ideal.sensor.effects.ideal and not kitti.sensor.effects.ideal
     assert kitti.sensor.effects.calibration.vertical_error_deg == -0.205
+    # the ideal sensor's random dropout gives way to the physics of which beams return
+    assert ideal.sensor.dropout == 0.05 and kitti.sensor.dropout == 0.0
+    assert validate({"robots": robots, "dataset": {"sim": {"realism": "kitti", "sensor": {
+        "dropout": 0.1}}}}).dataset.sim.sensor.dropout == 0.1
     kept = validate({"robots": robots, "dataset": {"sim": {"realism": "kitti", "sensor": {
         "effects": {"returns": {"mixed_returns": False}}}}}}).dataset.sim.sensor.effects.returns
     assert kept.mixed_returns is False and kept.beam_divergence_mrad == 2.0  # explicit over the preset

@@ -1,7 +1,17 @@
 import numpy as np
+import open3d as o3d
+import pytest
+from pydantic import ValidationError
 
-from dslam.sim.world import build_world
-from tests.helpers import TINY_WORLD, loop_trajectory, tiny_route
+from dslam.sim.lidar import make_scene
+from dslam.sim.params import WorldParams
+from dslam.sim.roads import RoadNetwork
+from dslam.sim.suburb import CLUTTER
+from dslam.sim.surfaces import Surface, Surfaces
+from dslam.sim.world import CityBuilder, build_world
+from tests.helpers import SUBURB_WORLD, TINY_WORLD, loop_trajectory, tiny_route
+
+SUBURB = ("driveways", "hedges", "low_walls", *CLUTTER)
 
 
 def test_world_is_deterministic_from_its_seed():
@@ -35,3 +45,117 @@ def test_nothing_stands_in_the_driven_corridor():
     d = w.road.distance(v[above_ground, :2])
     # parked cars may stand 2 m from the driven line, nothing closer
     assert d.min() > 1.5
+
+
+# -- suburb: driveways, hedges, verges, clutter -------------------------------------------------------
+def _city(params: WorldParams = SUBURB_WORLD):
+    T, _ = tiny_route()
+    builder = CityBuilder(RoadNetwork(T, params.road), params)
+    return builder, builder.build()
+
+
+def _ground_height(w, xy: np.ndarray) -> np.ndarray:
+    """Height of the ground mesh (road and verge triangles only) under (K, 2) points, by vertical rays."""
+    ground = np.isin(w.kinds, (Surface.ROAD, Surface.VERGE))
+    rays = np.c_[xy, np.full(len(xy), 500.0), np.zeros((len(xy), 2)), -np.ones(len(xy))]
+    t = make_scene(w.vertices, w.triangles[ground]).cast_rays(o3d.core.Tensor(rays.astype(np.float32)))
+    return 500.0 - t["t_hit"].numpy()
+
+
+def test_suburb_counts_are_reported_and_deterministic_from_the_seed():
+    T, _ = tiny_route()
+    a, b = build_world(T, SUBURB_WORLD), build_world(T, SUBURB_WORLD)
+    assert {k: a.counts[k] for k in SUBURB} == {k: b.counts[k] for k in SUBURB}
+    assert a.counts["driveways"] > 0 and a.counts["hedges"] > 0 and a.counts["bins"] > 0
+    c = build_world(T, SUBURB_WORLD.model_copy(update={"seed": 99}))
+    assert {k: a.counts[k] for k in SUBURB} != {k: c.counts[k] for k in SUBURB}
+
+
+def test_the_suburb_leaves_the_layout_as_it_was():
+    T, _ = tiny_route()
+    none = {k: 0.0 for k in ("driveway_probability", "hedge_probability", "building_hedge_probability",
+                             "low_wall_probability", "bins_per_km", "bicycles_per_km", "bollard_rows_per_km",
+                             "benches_per_km", "mailboxes_per_km")}
+    bare, full = build_world(T, SUBURB_WORLD.model_copy(update=none)), build_world(T, SUBURB_WORLD)
+    ideal = build_world(T, TINY_WORLD).counts  # the ideal world is the bare one, but for its parked cars
+    layout = [k for k in bare.counts if not k.startswith("parked_cars") and k != "triangles"]
+    assert all(ideal[k] == bare.counts[k] for k in layout), ideal
+    assert bare.counts["driveways"] == 0 and bare.counts["bins"] == 0
+    for kind in ("buildings", "trees", "bushes", "poles", "signs", "fences"):
+        assert bare.counts[kind] == full.counts[kind] or kind == "trees", kind
+    assert full.counts["trees"] <= bare.counts["trees"]  # less those in a driveway's mouth
+
+
+def test_hedges_are_porous():
+    _, w = _city()
+    hedge = w.kinds == Surface.HEDGE
+    assert w.counts["hedges"] > 0 and hedge.any()
+    assert (Surfaces.of(w.kinds[hedge]).penetration_m > 0).all()
+    v = w.vertices[w.triangles[hedge].ravel()].astype(float)
+    assert w.road.distance(v[:, :2]).min() >= w.road.params.half_width_m
+
+
+def test_a_driveway_breaks_the_kerb():
+    flat = SUBURB_WORLD.model_copy(update={"road_roughness_m": 0.0, "verge_roughness_m": 0.0,
+                                         "verge_unevenness_m": 0.0, "verge_rise_m": 0.0})
+    b, w = _city(flat)
+    road, hw, s = w.road, w.road.params.half_width_m, np.arange(-2.0, 3.01, 0.25)
+
+    def steepest(mouth, n):  # the largest rise (m) over 1 m across the road edge
+        pts = mouth + s[:, None] * n
+        rel = _ground_height(w, pts) - road.ground_z(pts)
+        return float(np.max(rel[4:] - rel[:-4]))
+
+    at, beside = [], []
+    for dw in b.suburb.driveways:
+        mouth, t, n = dw[:2], dw[2:4], dw[4:6]
+        at.append(steepest(mouth, n))
+        for side in (-1, 1):
+            c = mouth + side * 8.0 * t
+            if b.suburb.kerb_free(c, 2.0) and abs(road.distance(c[None])[0] - hw) < 0.3:
+                beside.append(steepest(c, n))
+    assert len(at) > 3 and len(beside) > 3
+    kerb = flat.kerb_height_m
+    assert max(at) < 0.3 * kerb  # lowered: a ramp of a few per cent, no step
+    assert min(beside) > 0.45 * kerb  # elsewhere the kerb's step (over one or two 1 m ground cells)
+
+
+def test_verges_slope_and_the_road_stays_flat():
+    b, w = _city(SUBURB_WORLD.model_copy(update={"verge_roughness_m": 0.0, "verge_unevenness_m": 0.0}))
+    road, e = w.road, b.suburb.verge_start + np.arange(1.0, 13.0)
+    slopes, on_road = [], []
+    for run in road.runs:
+        for i in run[20:-20:20]:  # every 10 m
+            xy, _, n = (a[0] for a in road.frame(np.array([i])))
+            for side in (1, -1):
+                pts = xy + side * n * e[:, None]
+                if np.all(np.abs(road.distance(pts) - e) < 0.5):  # no other street nearer
+                    slopes.append(np.polyfit(e, _ground_height(w, pts) - road.ground_z(pts), 1)[0])
+            on_road.append(xy + n * np.linspace(-4.0, 4.0, 9)[:, None])
+    slopes = np.abs(slopes)
+    assert len(slopes) > 10
+    assert np.median(slopes) > 0.01 and slopes.max() < 0.25  # a few per cent, not a cliff
+    pts = np.vstack(on_road)
+    rel = _ground_height(w, pts) - road.ground_z(pts)
+    assert np.abs(rel).max() < 6 * SUBURB_WORLD.road_roughness_m  # the road keeps its own roughness only
+
+
+def test_clutter_stays_out_of_the_corridor():
+    dense = SUBURB_WORLD.model_copy(update={k: 150.0 for k in ("bins_per_km", "bicycles_per_km",
+                                                             "bollard_rows_per_km", "benches_per_km",
+                                                             "mailboxes_per_km")})
+    b, w = _city(dense)
+    assert all(w.counts[k] > 0 for k in CLUTTER)
+    lo, hi = b.suburb.clutter
+    assert hi > lo and np.all(w.kinds[lo:hi] != Surface.VERGE)
+    v = w.vertices[w.triangles[lo:hi].ravel()].astype(float)
+    assert w.road.distance(v[:, :2]).min() >= w.road.params.half_width_m
+
+
+@pytest.mark.parametrize("field, value", [("bins_per_km", -1.0), ("benches_per_km", -0.5),
+                                          ("hedge_probability", 1.5), ("verge_rise_m", -0.1),
+                                          ("bollards_per_row", (3, 2)), ("bin_group", (0, 2)),
+                                          ("hedge_height_m", (-1.0, 1.0))])
+def test_suburb_params_reject_bad_values(field, value):
+    with pytest.raises(ValidationError, match=field):
+        WorldParams(**{field: value})

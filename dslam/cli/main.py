@@ -112,6 +112,10 @@ def sim_export(
     config: Path,
     out: Path = typer.Option(..., "--out", "-o", help="folder for the KITTI layout"),
     frames: str = typer.Option("0:100", help="START:STOP frame range of the sequence"),
+    layout: str = typer.Option("folder", help="folder: OUT is one sequence folder, scans as dslam reads "
+                                              "them; official: OUT/sequences/NN + OUT/poses/NN.txt, raw "
+                                              "scans as KITTI's download (the KITTI loader corrects them)"),
+    sequence: str = typer.Option("00", help="sequence number NN of the official layout"),
     set_: list[str] | None = SetOpt,
 ) -> None:
     """Write frames of the config's dataset in the KITTI odometry layout, plus world.ply."""
@@ -119,13 +123,15 @@ def sim_export(
     from dslam.cli.rich_progress import RichProgress
     from dslam.config import load_config
     from dslam.datasets import build_dataset
-    from dslam.datasets.export import export_kitti
+    from dslam.datasets.export import export_kitti, layout_paths
 
     try:
+        layout_paths(out, layout, sequence)  # bad values fail before the dataset is built
         ds = build_dataset(load_config(config, set_ or []).dataset)
         start, stop = _frames(frames, len(ds))
         with RichProgress().task("export", stop - start) as bar:
-            export_kitti(ds, out, start, stop, progress=lambda k: bar.advance())
+            export_kitti(ds, out, start, stop, progress=lambda k: bar.advance(), layout=layout,
+                         sequence=sequence)
     except (DslamError, ValueError) as e:
         _fail(e)
     console.print(f"exported frames {start}:{stop} to [bold]{out.resolve()}[/]")

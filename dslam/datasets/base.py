@@ -1,8 +1,8 @@
 """The dataset interface every loader implements.
 
 A dataset is a sequence of LiDAR frames with timestamps, and optionally ground-truth LiDAR poses
-``T_world_lidar`` (4x4, metres), per-point labels (0 static, 1 dynamic) and, for the simulator, the world
-mesh. Frame points are (N, 3) float64 in the LiDAR frame.
+``T_world_lidar`` (4x4, metres), per-point labels (:class:`dslam.core.frame.PointLabel`) and, for the
+simulator, the world mesh. Frame points are (N, 3) float64 in the LiDAR frame.
 """
 
 from __future__ import annotations
@@ -48,6 +48,11 @@ class Dataset(ABC):
     @abstractmethod
     def frame(self, i: int) -> Frame:
         """Frame ``i`` (0 <= i < len)."""
+
+    def recorded(self, i: int) -> Frame:
+        """Frame ``i`` as the sensor recorded it, before any correction this loader applies to its points
+        (such as KITTI's vertical-angle correction). The default: the loader applies none, ``frame(i)``."""
+        return self.frame(i)
 
     @property
     def times(self) -> np.ndarray:

@@ -12,6 +12,7 @@ sequence folders (such as simulated exports) are read as they are unless asked.
 from __future__ import annotations
 
 import logging
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -30,14 +31,17 @@ def correct_kitti_scan(points: np.ndarray, angle_deg: float = 0.205) -> np.ndarr
     elevation by that angle and keeps its range and azimuth (the released scans lie that much too low).
     The same rotation in closed form, vectorised (tested equal to kiss-icp's)."""
     th = np.deg2rad(angle_deg)
-    x, y, z = points[:, 0], points[:, 1], points[:, 2]
-    rho = np.hypot(x, y)
-    k = np.where(rho > 0, z * np.sin(th) / np.where(rho > 0, rho, 1.0), 0.0)
-    out = np.empty_like(points, dtype=np.float64)
-    out[:, 0] = x * np.cos(th) - x * k
-    out[:, 1] = y * np.cos(th) - y * k
+    x, y, z = np.asarray(points, np.float64).T
+    rho = np.sqrt(x * x + y * y)
+    scale = np.cos(th) - z * np.sin(th) / np.maximum(rho, 1e-12)  # on the z axis x = y = 0 stay 0
+    out = points * scale[:, None]
     out[:, 2] = z * np.cos(th) + rho * np.sin(th)
     return out
+
+
+def correct_kitti_frame(f: Frame) -> Frame:
+    """``f`` with :func:`correct_kitti_scan` applied to its points (labels and times unchanged)."""
+    return replace(f, points=correct_kitti_scan(f.points)) if len(f.points) else f
 
 
 def _sequence_dir(root: Path, sequence: str | None) -> tuple[Path, Path | None]:
@@ -82,6 +86,11 @@ class KittiDataset(Dataset):
         self.labels_dir = self.dir / "labels"
 
     def frame(self, i: int) -> Frame:
+        f = self.recorded(i)
+        return correct_kitti_frame(f) if self.correct_scan else f
+
+    def recorded(self, i: int) -> Frame:
+        """Scan ``i`` as stored in its .bin, without the vertical-angle correction."""
         i = self.check_index(i)
         path = self.scans[i]
         xyz = kf.read_bin_raw(path)
@@ -90,6 +99,4 @@ class KittiDataset(Dataset):
         if label_file.exists():
             labels = (kf.read_label(label_file, len(xyz)) & 0xFFFF).astype(np.uint8)[np.isfinite(xyz).all(1)]
         points = sanitize_points(xyz, str(path))
-        if self.correct_scan and len(points):
-            points = correct_kitti_scan(points)
         return Frame(index=i, t=float(self._times[i]), points=points, timestamps=np.zeros(0), labels=labels)

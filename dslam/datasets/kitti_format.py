@@ -1,7 +1,7 @@
 """Readers and writers of the KITTI odometry file layout, with validation.
 
 - ``velodyne/NNNNNN.bin``: float32 x, y, z, reflectance per point (16 bytes a point), LiDAR frame.
-- ``labels/NNNNNN.label``: uint32 per point (SemanticKITTI style); dslam writes 0 static, 1 dynamic.
+- ``labels/NNNNNN.label``: uint32 per point (SemanticKITTI style); dslam writes its ``PointLabel``.
 - ``poses.txt``: one 3x4 row-major camera-0 pose per line (12 numbers), world = first camera frame.
 - ``times.txt``: one timestamp (s) per line.
 - ``calib.txt``: ``KEY: v1 v2 ...`` lines; ``Tr`` (3x4) maps LiDAR to camera-0 coordinates.

@@ -6,14 +6,15 @@ import logging
 
 import numpy as np
 
-from dslam.core.frame import Frame
+from dslam.core.frame import Frame, PointLabel
 from dslam.datasets.base import Dataset
-from dslam.datasets.kitti import correct_kitti_scan
+from dslam.datasets.kitti import correct_kitti_frame
 from dslam.sim.levelling import level_revisits
-from dslam.sim.lidar import Lidar, make_scene
+from dslam.sim.lidar import Lidar, Overlay, make_scene
 from dslam.sim.params import SensorParams, TrafficParams, WorldParams
+from dslam.sim.primitives import MeshBuilder
 from dslam.sim.realism import KITTI_VERTICAL_ERROR_DEG
-from dslam.sim.surfaces import Surfaces
+from dslam.sim.surfaces import Surface, Surfaces
 from dslam.sim.traffic import Traffic
 from dslam.sim.world import World, build_world
 
@@ -49,7 +50,7 @@ class SimDataset(Dataset):
         )
         self._times = np.asarray(times, float)
         self.Tr = Tr
-        self.world: World = build_world(self._gt, world)
+        self.world: World = build_world(self._gt, world, float(self._times[-1] - self._times[0]))
         self.lidar = Lidar(sensor)
         self.traffic = Traffic(self.world.road, traffic if traffic_enabled else traffic.model_copy(
             update={"vehicles_per_km": 0.0}))
@@ -59,17 +60,38 @@ class SimDataset(Dataset):
         self.correct_scan = sensor.effects.calibration.vertical_error_deg == KITTI_VERTICAL_ERROR_DEG
 
     def frame(self, i: int) -> Frame:
+        f = self.recorded(i)
+        return correct_kitti_frame(f) if self.correct_scan else f
+
+    def recorded(self, i: int) -> Frame:
+        """Scan ``i`` as the simulated sensor reports it, without the vertical-angle correction."""
         i = self.check_index(i)
         T, t = self._gt[i], float(self._times[i])
-        centres, yaw = self.traffic.visible_near(t, T[:3, 3], self.lidar.params.max_range_m + 5.0)
-        dyn_scene = None
-        if len(centres):
-            dyn_scene = make_scene(*self.traffic.mesh(centres, yaw))
         neighbours = (self._gt[i - 1] if i > 0 else None, self._gt[i + 1] if i + 1 < len(self._gt) else None)
-        scan = self.lidar.render(self._scene, T, i, dyn_scene,
-                                 centres + np.array([0.0, 0.0, 1.0]) if len(centres) else None,
-                                 surfaces=self._surfaces, neighbours=neighbours)
-        points = scan.points
-        if self.correct_scan and len(points):
-            points = correct_kitti_scan(points)
-        return Frame(index=i, t=t, points=points, timestamps=scan.timestamps, labels=scan.labels)
+        scan = self.lidar.render(self._scene, T, i, self._overlay(t, T[:3, 3]), surfaces=self._surfaces,
+                                 neighbours=neighbours)
+        return Frame(index=i, t=t, points=scan.points, timestamps=scan.timestamps, labels=scan.labels)
+
+    def _overlay(self, t: float, sensor_xyz: np.ndarray) -> Overlay | None:
+        """The frame's objects apart from the static city, within range of the sensor: moving vehicles
+        (labelled DYNAMIC, a mid-grey paint) and the parked cars there at ``t`` that are not there for the
+        whole recording (CHANGED)."""
+        reach = self.lidar.params.max_range_m + 5.0
+        centres, yaw = self.traffic.visible_near(t, sensor_xyz, reach)
+        mesh = MeshBuilder()
+        if len(centres):
+            v, f = self.traffic.mesh(centres, yaw)
+            mesh.triangles(v.astype(float), f.astype(np.int64), Surface.CAR_MID)
+        n_moving = mesh.triangle_count
+        parked = self.world.parked
+        if parked is not None and len(parked):
+            near = parked.present(t - float(self._times[0]))
+            near &= np.linalg.norm(parked.centre[:, :2] - sensor_xyz[:2], axis=1) < reach
+            parked.take(near).add_to(mesh)
+            centres = np.vstack([centres, parked.centre[near]])
+        if not len(centres):
+            return None
+        labels = np.full(mesh.triangle_count, PointLabel.CHANGED, np.uint8)
+        labels[:n_moving] = PointLabel.DYNAMIC
+        return Overlay(make_scene(*mesh.arrays()), centres + np.array([0.0, 0.0, 1.0]), 3.5, labels,
+                       Surfaces.of(mesh.kinds()))

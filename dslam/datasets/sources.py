@@ -9,7 +9,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from dslam.sim.params import SensorParams, TrafficParams, WorldParams
-from dslam.sim.realism import Realism, effects_of
+from dslam.sim.realism import Realism, sections_of
 from dslam.sim.routes import RouteParams
 
 
@@ -23,6 +23,13 @@ class DatasetKind(str, Enum):
     KISS_ICP = "kiss_icp"
 
 
+def _as_dict(section):
+    """A config section as the settings it makes: a model's explicitly set fields, None as none."""
+    if section is None:
+        return {}
+    return section.model_dump(exclude_unset=True) if isinstance(section, BaseModel) else section
+
+
 class SimSource(Strict):
     """Simulated scans along a trajectory: a KITTI poses file, or ``procedural`` for a generated route."""
 
@@ -34,8 +41,9 @@ class SimSource(Strict):
     world: WorldParams = WorldParams()
     traffic: TrafficParams = TrafficParams()
     traffic_enabled: bool = True
-    realism: Realism = Field(Realism.IDEAL, description="ideal | kitti: the sensor's effects "
-                             "(dslam.sim.realism); settings under sensor.effects override the preset's")
+    realism: Realism = Field(Realism.IDEAL, description="ideal | kitti: the sensor's effects and the "
+                             "world's content (dslam.sim.realism); settings under sensor and world override "
+                             "the preset's")
     sensor: SensorParams = SensorParams()
 
     @model_validator(mode="before")
@@ -47,10 +55,14 @@ class SimSource(Strict):
             realism = Realism(v.get("realism", Realism.IDEAL))
         except ValueError:
             return v  # the field's own validation names the key and the choices
-        sensor = dict(v.get("sensor") or {})
-        if isinstance(sensor.get("effects", {}), dict):
-            sensor["effects"] = effects_of(realism, sensor.get("effects"))
-        return {**v, "sensor": sensor}
+        sections = {k: _as_dict(v.get(k)) for k in ("sensor", "world")}
+        sensor = sections["sensor"]
+        if isinstance(sensor, dict):
+            sections["sensor"] = {**sensor, "effects": _as_dict(sensor.get("effects"))}
+        if not all(isinstance(x, dict) for x in sections.values()) or not isinstance(
+                sections["sensor"]["effects"], dict):
+            return v  # the fields' own validation names the key
+        return {**v, **sections_of(realism, sections)}
 
 
 class KittiSource(Strict):

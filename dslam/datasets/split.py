@@ -71,8 +71,15 @@ class RobotView(Dataset):
         return None if self._gt is None else self.T_world_start[None] @ self._gt
 
     def frame(self, i: int) -> Frame:
+        return self._view(i, self.base.frame)
+
+    def recorded(self, i: int) -> Frame:
+        return self._view(i, self.base.recorded)
+
+    def _view(self, i: int, read) -> Frame:
+        """Frame ``i`` of this robot: the base's frame (``read``) on the robot's clock."""
         i = self.check_index(i)
-        f = self.base.frame(int(self.base_index[i]))
+        f = read(int(self.base_index[i]))
         stamps = f.timestamps
         if self.spec.reverse and len(stamps):  # time runs backwards through the sweep as well
             stamps = stamps.max() + stamps.min() - stamps

@@ -10,15 +10,15 @@ from __future__ import annotations
 import numpy as np
 import open3d as o3d
 
+from dslam.core.frame import PointLabel
 from dslam.core.geometry import transform_points
 from dslam.mapping.robot_map import CROSS_ROBOT, MOTION
 
-STATIC, DYNAMIC = 0, 1
-
 
 def dynamic_removal(points, name: str) -> dict:
-    """Share of the robot's own labelled points removed, by class, frame-to-frame only and with eq. 5
-    (``points``: the robot's :class:`dslam.mapping.global_map.GlobalMap`)."""
+    """Share of the robot's own labelled points removed, by class (:class:`PointLabel`: static, dynamic,
+    and changed: parked cars that came or left), frame-to-frame only and with eq. 5 (``points``: the
+    robot's :class:`dslam.mapping.global_map.GlobalMap`)."""
     labels, motion, both = [], [], []
     for (robot, _), a in points.anchors.items():
         if robot != name or a.labels is None:
@@ -29,11 +29,11 @@ def dynamic_removal(points, name: str) -> dict:
     if not labels:
         return {}
     lab, mo, bo = (np.concatenate(x) for x in (labels, motion, both))
-    out = {"points": int(len(lab)), "dynamic_points": int((lab == DYNAMIC).sum())}
+    out = {"points": int(len(lab)), "dynamic_points": int((lab == PointLabel.DYNAMIC).sum()),
+           "changed_points": int((lab == PointLabel.CHANGED).sum())}
     for rule, mask in (("frame_to_frame", mo), ("with_multi_robot", bo)):
-        out[rule] = {
-            "dynamic_removed": float(mask[lab == DYNAMIC].mean()) if (lab == DYNAMIC).any() else None,
-            "static_removed": float(mask[lab == STATIC].mean()) if (lab == STATIC).any() else None}
+        out[rule] = {f"{c.name.lower()}_removed": float(mask[lab == c].mean()) if (lab == c).any() else None
+                     for c in (PointLabel.DYNAMIC, PointLabel.STATIC, PointLabel.CHANGED)}
     cross = np.concatenate([a.reasons.get(CROSS_ROBOT, np.zeros(len(a.points), bool))
                             for (r, _), a in points.anchors.items() if r == name and a.labels is not None])
     out["cleared_by_multi_robot_only"] = int((cross & ~mo).sum())

@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dslam.core.frame import PointLabel
+
 
 @dataclass
 class RenderBench:
@@ -36,7 +38,7 @@ def bench_render(ds, frames: int = 200) -> RenderBench:
         f = ds.frame(int(i))
         times.append(time.perf_counter() - t)
         pts.append(len(f.points))
-        dyn.append(0 if f.labels is None else int(f.labels.sum()))
+        dyn.append(0 if f.labels is None else int((f.labels == PointLabel.DYNAMIC).sum()))
     ms = np.array(times) * 1000
     return RenderBench(len(idx), float(np.median(ms)), float(ms.mean()), float(np.percentile(ms, 95)),
                        float(np.mean(pts)), float(np.sum(dyn) / max(1, np.sum(pts))))

@@ -43,8 +43,46 @@ class WorldParams(_Strict):
     tree_probability: float = Field(0.55, ge=0, le=1)
     pole_spacing_m: float = Field(28.0, gt=0)
     sign_probability: float = Field(0.15, ge=0, le=1)
-    parked_car_probability: float = Field(0.3, ge=0, le=1)
+    parked_car_probability: float = Field(0.3, ge=0, le=1, description="a 6.5 m kerb slot holds a parked car")
     fence_probability: float = Field(0.55, ge=0, le=1, description="fence or wall in a gap")
+    parking_stay_mean_min: float | None = Field(None, gt=0, description="mean stay of a parked car (min); "
+                                                "None: parked cars never leave (dslam.sim.parking)")
+    parking_refill_probability: float = Field(0.5, ge=0, le=1, description="a car left is replaced")
+    parking_shift_m: float = Field(1.0, ge=0, le=3, description="the replacing car parks this far along")
+    # suburb (dslam.sim.suburb): driveways, hedges, low walls, sloped verges, clutter; the reasoning is there.
+    # All off here (the first, bare world of realism: ideal); realism: kitti sets them (dslam.sim.realism).
+    driveway_probability: float = Field(0.0, ge=0, le=1, description="a lot has a driveway (lowered kerb)")
+    driveway_width_m: tuple[float, float] = Field((2.5, 3.5), description="driveway width range (m)")
+    hedge_probability: float = Field(0.0, ge=0, le=1, description="a hedge along an unfenced gap lot's front")
+    building_hedge_probability: float = Field(0.0, ge=0, le=1, description="a hedge in a front garden "
+                                              "(where the setback leaves 2 m beside it)")
+    low_wall_probability: float = Field(0.0, ge=0, le=1, description="a low wall along an unfenced gap "
+                                        "lot's front that has no hedge")
+    hedge_height_m: tuple[float, float] = Field((0.8, 1.8), description="hedge height range (m)")
+    hedge_thickness_m: tuple[float, float] = Field((0.6, 1.2), description="hedge thickness range (m)")
+    low_wall_height_m: tuple[float, float] = Field((0.3, 0.8), description="low wall height range (m)")
+    verge_rise_m: float = Field(0.0, ge=0, description="1-sigma height (m) the lots rise or fall to beyond "
+                                "the pavement: with verge_rise_run_m, slopes of a few % (10 % at 2 sigma)")
+    verge_rise_run_m: float = Field(12.0, gt=0, description="distance (m) beyond the pavement over which "
+                                    "a lot reaches its rise (slope up to 1.5 rise / run)")
+    verge_unevenness_m: float = Field(0.0, ge=0, description="1-sigma height (m) of the lawns' bumps, "
+                                      "correlated over about 3 m")
+    bins_per_km: float = Field(0.0, ge=0, description="groups of wheelie bins per km of lot frontage")
+    bin_group: tuple[int, int] = Field((1, 3), description="bins standing side by side in a group (count)")
+    bicycles_per_km: float = Field(0.0, ge=0, description="bicycles per km of lot frontage")
+    bollard_rows_per_km: float = Field(0.0, ge=0, description="rows of bollards per km of lot frontage")
+    bollards_per_row: tuple[int, int] = Field((2, 4), description="bollards in a row (count)")
+    benches_per_km: float = Field(0.0, ge=0, description="benches per km of lot frontage")
+    mailboxes_per_km: float = Field(0.0, ge=0, description="letterboxes on posts per km of lot frontage")
+
+    @model_validator(mode="after")
+    def _ranges(self) -> WorldParams:
+        for name in ("driveway_width_m", "hedge_height_m", "hedge_thickness_m", "low_wall_height_m",
+                     "bin_group", "bollards_per_row"):
+            (lo, hi), least = getattr(self, name), 1 if name in ("bin_group", "bollards_per_row") else 0
+            if not least <= lo <= hi:
+                raise ValueError(f"{name} must be a range {least} <= low <= high, got {(lo, hi)}")
+        return self
 
 
 class TrafficParams(_Strict):

@@ -20,7 +20,14 @@ Every effect is a named parameter, off (zero) in the ideal sensor; the ``kitti``
 - **Which beams return.** The datasheet's ranges, 50 m on pavement (10 % reflectance) and 120 m on cars
   and foliage (80 %), imply that a return needs ``reflectance * cos(theta) / r^2`` above about
   ``0.10 / 50^2 = 4e-5`` (a Lambertian target); the detection probability is a steep soft threshold
-  about that level. Glass (specular) returns only near normal incidence.
+  about that level. Glass (specular) returns only near normal incidence. Real surfaces (asphalt,
+  plaster, grass) are rough, not Lambertian: at grazing incidence they send back far more than
+  ``cos(theta)``, which is why real KITTI scans keep ground returns to 30-40 m. Oren and Nayar (1994,
+  *Generalization of Lambert's reflectance model*, SIGGRAPH) give, for a LiDAR's retro-reflective
+  geometry, ``A cos(theta) + B sin(theta)^2`` with ``A = 1 - 0.5 s^2 / (s^2 + 0.33)`` and
+  ``B = 0.45 s^2 / (s^2 + 0.09)`` for a facet slope spread ``s`` (rad); their rough plaster has
+  ``s`` about 30 degrees (0.5 rad). ``s = 0`` is Lambert's law. The datasheet's ranges rate the sensor
+  at normal incidence, so the return is taken relative to it: ``cos(theta) + (B / A) sin(theta)^2``.
 - **Mixed returns.** Where a footprint straddles a depth edge the return lies between the two surfaces.
   A footprint of 2 mrad against a column spacing of 3.1 mrad (2000 columns) straddles an edge crossing
   the grid with probability divergence / spacing; the mixed range is drawn between the two.
@@ -74,6 +81,8 @@ class Returns(_Strict):
     detection_level: float | None = Field(None, gt=0, description="reflectance cos(theta) / r^2 at which "
                                           "half the beams return (None: every beam that hits returns)")
     detection_steepness: float = Field(4.0, gt=0)
+    roughness_rad: float = Field(0.0, ge=0, le=1.5, description="Oren-Nayar facet slope spread of diffuse "
+                                 "surfaces (0: Lambertian)")
     glass_max_incidence_deg: float = Field(10.0, gt=0, le=90)
     mixed_returns: bool = False
     mixed_min_gap_m: float = Field(0.5, gt=0)
@@ -93,7 +102,7 @@ class SensorEffects(_Strict):
 
 def laser_offsets(c: Calibration, beams: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-laser (elevation rad, azimuth rad, range m) residuals, one fixed draw per sensor ``seed``."""
-    rng = np.random.default_rng([seed, 64])
+    rng = np.random.default_rng([seed, 1_000_064])  # a tag beyond any per-frame stream [seed, frame]
     draw = rng.standard_normal((3, beams))
     return (np.deg2rad(c.elevation_sigma_deg) * draw[0], np.deg2rad(c.azimuth_sigma_deg) * draw[1],
             c.range_offset_sigma_m * draw[2])
@@ -105,33 +114,47 @@ def incidence_sigma(r: np.ndarray, cos_inc: np.ndarray, divergence_mrad: float) 
     return r * (divergence_mrad * 1e-3) * np.sqrt(1.0 - c * c) / c / np.sqrt(12.0)
 
 
+def backscatter(cos_inc: np.ndarray, roughness_rad: float) -> np.ndarray:
+    """Share of a diffuse surface's normal-incidence return sent back at incidence ``acos(cos_inc)``:
+    Oren-Nayar's model in the retro-reflective geometry (Lambert's ``cos`` for ``roughness_rad = 0``)."""
+    c = np.clip(cos_inc, 0.0, 1.0)
+    s2 = roughness_rad**2
+    a, b = 1.0 - 0.5 * s2 / (s2 + 0.33), 0.45 * s2 / (s2 + 0.09)
+    if b == 0.0:
+        return c
+    return c + (b / a) * (1.0 - c * c)  # over its value at normal incidence (a), which the datasheet rates
+
+
 def return_probability(r: np.ndarray, cos_inc: np.ndarray, reflectance: np.ndarray, specular: np.ndarray,
                        p: Returns) -> np.ndarray:
     """Probability that a beam hitting at range ``r`` (m) returns: the soft detection threshold on
     ``reflectance * cos(theta) / r^2`` for diffuse surfaces, near-normal incidence only for glass."""
-    prob = np.ones(len(r))
-    if p.detection_level is not None:
-        power = reflectance * np.clip(cos_inc, 0.0, 1.0) / np.maximum(r, 1e-3) ** 2
-        prob = 1.0 / (1.0 + (p.detection_level / np.maximum(power, 1e-12)) ** p.detection_steepness)
+    prob = np.ones(len(r), np.float32)
+    if p.detection_level is not None:  # in float32, as the ranges: twice as fast on 120k beams
+        rr = np.maximum(r, np.float32(1e-3))
+        power = reflectance * backscatter(cos_inc, p.roughness_rad) / (rr * rr)
+        ratio = np.float32(p.detection_level) / np.maximum(power, np.float32(1e-12))
+        prob = 1.0 / (1.0 + ratio ** np.float32(p.detection_steepness))
     glass_ok = cos_inc >= np.cos(np.deg2rad(p.glass_max_incidence_deg))
     return np.where(specular, prob * glass_ok, prob)
 
 
 def mix_edges(ranges: np.ndarray, beams: int, divergence_mrad: float, azimuth_steps: int, min_gap_m: float,
-              rng: np.random.Generator) -> np.ndarray:
+              rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Ranges (beams * azimuth_steps,) with mixed returns at depth edges between neighbouring columns of
     a beam: with probability divergence / column spacing one of the two rays returns a range drawn
-    uniformly between them. Rays without a hit (inf) are left as they are."""
+    uniformly between them. Rays without a hit (inf) are left as they are. Also returns the rays mixed
+    and, for each, the ray whose surface its range lies nearer (so it can take that surface's label)."""
     grid = ranges.reshape(beams, azimuth_steps).copy()
     right = np.roll(grid, -1, axis=1)
     with np.errstate(invalid="ignore"):  # no hit on either side: inf - inf
         gap = np.abs(grid - right)
     p_mix = min(1.0, divergence_mrad * 1e-3 / (2.0 * np.pi / azimuth_steps))
-    edge = np.isfinite(gap) & (gap > min_gap_m) & (rng.random(grid.shape) < p_mix)
+    edge = np.isfinite(gap) & (gap > min_gap_m) & (rng.random(grid.shape, dtype=np.float32) < p_mix)
     rows, cols = np.nonzero(edge)
     w = rng.random(len(rows))
     mixed = w * grid[rows, cols] + (1.0 - w) * right[rows, cols]
     take_right = rng.random(len(rows)) < 0.5
-    grid[rows[~take_right], cols[~take_right]] = mixed[~take_right]
-    grid[rows[take_right], (cols[take_right] + 1) % azimuth_steps] = mixed[take_right]
-    return grid.ravel()
+    left_ray, right_ray = rows * azimuth_steps + cols, rows * azimuth_steps + (cols + 1) % azimuth_steps
+    grid.ravel()[np.where(take_right, right_ray, left_ray)] = mixed
+    return grid.ravel(), np.where(take_right, right_ray, left_ray), np.where(w >= 0.5, left_ray, right_ray)

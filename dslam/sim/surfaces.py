@@ -5,7 +5,8 @@ Reflectances: pavement 10 % and foliage 80 % are the two targets of the HDL-64E 
 the others are typical near-infrared values of the materials (walls of plaster and brick, painted
 metal, wood, grass, car paints from black to white, retro-reflective signs). A canopy's mean penetration
 depth of 1 m is the mean free path of a beam in a crown of leaf area density about 1 m^2/m^3 with
-randomly oriented leaves (projection factor 0.5).
+randomly oriented leaves (projection factor 0.5). A clipped hedge is a denser shell (leaf area density
+5-7 m^2/m^3): a mean penetration depth of 0.3 m.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ class Surface(IntEnum):
     CAR_MID = 9
     CAR_LIGHT = 10
     GLASS = 11
+    HEDGE = 12  # appended: the kinds above keep their numbers
 
 
 # reflectance, specular, mean penetration depth (m)
@@ -39,6 +41,7 @@ PROPERTIES: dict[Surface, tuple[float, bool, float]] = {
     Surface.POLE: (0.50, False, 0.0), Surface.SIGN: (0.90, False, 0.0),
     Surface.CAR_DARK: (0.08, False, 0.0), Surface.CAR_MID: (0.30, False, 0.0),
     Surface.CAR_LIGHT: (0.60, False, 0.0), Surface.GLASS: (0.10, True, 0.0),
+    Surface.HEDGE: (0.80, False, 0.3),
 }
 CAR_PAINTS = (Surface.CAR_DARK, Surface.CAR_MID, Surface.CAR_LIGHT)
 

@@ -28,8 +28,13 @@ def interpolate(T_a: np.ndarray, T_b: np.ndarray, u: np.ndarray) -> np.ndarray:
     D = np.linalg.inv(T_a) @ T_b
     rotvec = Rotation.from_matrix(D[:3, :3]).as_rotvec()
     u = np.asarray(u, float)
+    theta = float(np.linalg.norm(rotvec))
     out = np.repeat(np.eye(4)[None], len(u), axis=0)
-    out[:, :3, :3] = Rotation.from_rotvec(u[:, None] * rotvec[None]).as_matrix()
+    if theta > 1e-12:  # Rodrigues about the one axis: R(u) = I + sin(u theta) K + (1 - cos(u theta)) K^2
+        k = rotvec / theta
+        K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+        a = u * theta
+        out[:, :3, :3] += np.sin(a)[:, None, None] * K + (1.0 - np.cos(a))[:, None, None] * (K @ K)
     out[:, :3, 3] = u[:, None] * D[:3, 3][None]
     return T_a[None] @ out
 

@@ -5,6 +5,7 @@ kerb at the road edge, building facades of varied length, depth, height and setb
 and a partial back row), trees, poles and signs on the pavement, fences and walls in the gaps, and parked
 cars at the kerb. Objects are placed along deduplicated road runs, so a street driven twice is built once
 and looks the same on every visit. Anything that would intrude into the driven corridor is dropped.
+Driveways, hedges, low walls, sloped and uneven verges and clutter are :mod:`dslam.sim.suburb`'s.
 
 Frames: world frame of the trajectory (metres, z up).
 """
@@ -18,8 +19,10 @@ import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
 from dslam.sim.params import WorldParams
+from dslam.sim.parking import ParkedCars, timeline
 from dslam.sim.primitives import MeshBuilder
 from dslam.sim.roads import RoadNetwork
+from dslam.sim.suburb import Placer, Suburb
 from dslam.sim.surfaces import CAR_PAINTS, Surface
 
 log = logging.getLogger(__name__)
@@ -35,35 +38,26 @@ class World:
     poles: np.ndarray  # (K, 3) pole base points (landmarks), world frame
     counts: dict[str, int] = field(default_factory=dict)
     kinds: np.ndarray | None = None  # (F,) uint8 Surface of every triangle
+    parked: ParkedCars | None = None  # the parked cars that come or go during the recording (not meshed)
 
 
-def _rect(centre: np.ndarray, t: np.ndarray, n: np.ndarray, length: float, width: float) -> np.ndarray:
-    """Sample points (edges every ~1 m and centre) of a rectangle with axes t (length) and n (width)."""
-    u = np.linspace(-0.5, 0.5, max(2, int(length) + 1))
-    v = np.linspace(-0.5, 0.5, max(2, int(width) + 1))
-    edge = [np.stack([u, np.full_like(u, s)], 1) for s in (-0.5, 0.5)]
-    edge += [np.stack([np.full_like(v, s), v], 1) for s in (-0.5, 0.5)]
-    uv = np.vstack(edge + [np.zeros((1, 2))])
-    return centre + uv[:, :1] * length * t + uv[:, 1:] * width * n
+_rect = Placer.outline  # a rectangle's sample points (edges every ~1 m and centre), as the suburb's
 
 
-class CityBuilder:
+class CityBuilder(Placer):
     """Places the city's objects along a :class:`RoadNetwork`; :meth:`build` returns a :class:`World`."""
 
-    def __init__(self, road: RoadNetwork, params: WorldParams):
+    def __init__(self, road: RoadNetwork, params: WorldParams, duration_s: float = np.inf):
         self.road = road
         self.p = params
+        self.duration_s = duration_s
+        self.kerb_slots: list[tuple[np.ndarray, float, int]] = []  # filled: (centre xyz, yaw, paint)
         self.rng = np.random.default_rng(params.seed)
         self.mesh = MeshBuilder()
         self.poles: list[np.ndarray] = []
         self.counts = {k: 0 for k in ("buildings", "trees", "bushes", "poles", "signs", "fences",
                                       "parked_cars")}
-
-    def _u(self, lo_hi: tuple[float, float]) -> float:
-        return float(self.rng.uniform(*lo_hi))
-
-    def _clear(self, pts: np.ndarray, margin: float) -> bool:
-        return bool(self.road.distance(pts).min() >= margin)
+        self.suburb = Suburb(road, params, self.mesh, self.counts)  # a random stream of its own
 
     # 1. ground ------------------------------------------------------------------------------------------
     def _ground(self) -> None:
@@ -86,7 +80,8 @@ class CityBuilder:
         quads = quads[d[quads].min(1) < r]
         tris = np.vstack([quads[:, [0, 1, 2]], quads[:, [1, 3, 2]]])
         verge = d[tris].mean(1) > hw  # beyond the kerb: lawn and verge, not asphalt
-        self.mesh.triangles(np.c_[xy, z], tris, np.where(verge, Surface.VERGE, Surface.ROAD))
+        # meshed by suburb.finish(), with the lots' driveways lowering the kerb and the verges sloping
+        self.suburb.defer_ground(xy, z, d, kerb, tris, np.where(verge, Surface.VERGE, Surface.ROAD))
 
     def _terrain(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
         """Terrain heights on the (ys, xs) lattice, evaluated on every other node and interpolated
@@ -107,7 +102,9 @@ class CityBuilder:
         fp = _rect(centre, t, n, length, depth)
         if not self._clear(fp, self.p.road.half_width_m + 1.0):
             return False
-        z0 = float(self.road.ground_z(fp).min()) - 0.5
+        if self.p.verge_rise_m > 0 or self.p.verge_unevenness_m > 0:  # a sloping lot: the wing's ground too
+            fp = np.vstack([fp, _rect(centre + 0.4 * depth * n, t, n, length, 1.8 * depth)])
+        z0 = float(self.suburb.ground_z(fp).min()) - 0.5
         self.mesh.boxes(centre, z0, np.array([[length, depth, height + 0.5]]), yaw)
         if self.rng.random() < 0.4:  # a wing at the back, of another height
             wl, wd = length * self._u((0.3, 0.7)), depth * self._u((0.4, 0.8))
@@ -121,13 +118,15 @@ class CityBuilder:
         self.counts["buildings"] += 1
         return True
 
-    def _fence(self, centre, t, n, length, yaw) -> None:
+    def _fence(self, centre, t, n, length, yaw, lot) -> None:
         wall = self.rng.random() < 0.4
         size = np.array([[length, 0.3 if wall else 0.08, self._u((1.4, 2.6) if wall else (0.9, 1.8))]])
         fp = _rect(centre, t, n, length, size[0, 1])
         if self._clear(fp, self.p.road.half_width_m + 0.3):
-            self.mesh.boxes(centre, float(self.road.ground_z(fp).min()) - 0.2, size, yaw,
-                            Surface.BUILDING if wall else Surface.FENCE)
+            z0 = float(self.suburb.ground_z(fp).min()) - 0.2
+            for u, piece in self.suburb.pieces(lot, length):  # open at the lot's driveway
+                self.mesh.boxes(centre + u * t, z0, np.c_[piece, size[:, 1:]], yaw,
+                                Surface.BUILDING if wall else Surface.FENCE)
             self.counts["fences"] += 1
 
     def _lots(self, run: np.ndarray, side: int) -> None:
@@ -144,6 +143,7 @@ class CityBuilder:
             edge = float(self.road.edge_offset(mid, side)[0])
             pavement = self._u(self.p.pavement_m)
             front = edge + pavement + self._u(self.p.setback_m)
+            lot = self.suburb.lot(xy, t, n, yaw, length, edge, edge + pavement, front, is_building)
             if is_building:
                 depth, height = self._u(self.p.building_depth_m), self._u(self.p.building_height_m)
                 self._building(xy + n * (front + depth / 2), t, n, length, depth, height, yaw)
@@ -152,7 +152,9 @@ class CityBuilder:
                     off = front + depth + self._u((3.0, 10.0)) + d2 / 2
                     self._building(xy + n * off, t, n, l2, d2, self._u(self.p.building_height_m) * 1.3, yaw)
             elif self.rng.random() < self.p.fence_probability:
-                self._fence(xy + n * (edge + pavement + 0.3), t, n, length, yaw)
+                lot.fenced = True
+                self._fence(xy + n * (edge + pavement + 0.3), t, n, length, yaw, lot)
+            self.suburb.dress(lot)  # hedge or low wall, clutter
             cursor += length + self._u(self.p.gap_m)
 
     # 3. street furniture and parked cars ---------------------------------------------------------------
@@ -172,7 +174,8 @@ class CityBuilder:
                     self._tree(xy + n * (edge + self._u((0.8, 1.6))), hw)
                 elif kind == "pole":
                     self._pole(xy + n * (edge + 0.4), t, n, hw)
-                elif kind == "car" and self.rng.random() < self.p.parked_car_probability:
+                elif (kind == "car" and self.rng.random() < self.p.parked_car_probability
+                      and self.suburb.kerb_free(xy + n * edge, 2.5)):  # not in front of a driveway
                     self._parked_car(xy + n * (edge - 1.2), t, n, float(self.road.heading[i]))
                 elif kind == "bush" and self.rng.random() < self.p.bush_probability:
                     self._bush(xy + n * (edge + self._u((2.5, 7.0))) + t * self._u((-2.0, 2.0)), hw)
@@ -180,9 +183,12 @@ class CityBuilder:
     def _tree(self, base: np.ndarray, hw: float) -> None:
         if not self._clear(base[None], hw - 0.2):
             return
-        z0 = float(self.road.ground_z(base[None])[0])
+        z0 = float(self.suburb.ground_z(base[None])[0])
         trunk_h, crown = self._u((1.8, 3.5)), np.array([self._u((1.3, 3.0))] * 2 + [self._u((1.4, 2.6))])
-        self.mesh.cylinders(base[None], [z0 - 0.2], [self._u((0.12, 0.3))], [trunk_h + 0.2], Surface.TRUNK)
+        radius = self._u((0.12, 0.3))
+        if not self.suburb.kerb_free(base, 0.5):  # not in a driveway (drawn all the same: the layout stays)
+            return
+        self.mesh.cylinders(base[None], [z0 - 0.2], [radius], [trunk_h + 0.2], Surface.TRUNK)
         self.mesh.spheres(np.r_[base, z0 + trunk_h + 0.7 * crown[2]][None], crown[None], Surface.FOLIAGE)
         self.counts["trees"] += 1
 
@@ -190,14 +196,14 @@ class CityBuilder:
         if not self._clear(centre[None], hw + 0.5):
             return
         r = np.array([self._u((0.5, 1.4)), self._u((0.5, 1.4)), self._u((0.4, 1.0))])
-        z0 = float(self.road.ground_z(centre[None])[0])
+        z0 = float(self.suburb.ground_z(centre[None])[0])
         self.mesh.spheres(np.r_[centre, z0 + 0.6 * r[2]][None], r[None])
         self.counts["bushes"] += 1
 
     def _pole(self, base: np.ndarray, t: np.ndarray, n: np.ndarray, hw: float) -> None:
         if not self._clear(base[None], hw - 0.2):
             return
-        z0 = float(self.road.ground_z(base[None])[0])
+        z0 = float(self.suburb.ground_z(base[None])[0])
         self.mesh.cylinders(base[None], [z0 - 0.2], [0.12], [self._u((6.0, 9.0)) + 0.2])
         self.poles.append(np.r_[base, z0])
         self.counts["poles"] += 1
@@ -216,9 +222,22 @@ class CityBuilder:
         z0 = float(self.road.ground_z(centre[None])[0])
         # the paint from a stream of its own, so that the layout's random draws are the same as without it
         paint = CAR_PAINTS[np.random.default_rng([self.p.seed, self.counts["parked_cars"]]).integers(3)]
-        self.mesh.boxes(centre, z0 + 0.25, np.array([[4.4, 1.8, 0.95]]), yaw, paint)
-        self.mesh.boxes(centre - 0.2 * t, z0 + 1.2, np.array([[2.4, 1.6, 0.55]]), yaw, Surface.GLASS)
+        self.kerb_slots.append((np.r_[centre, z0], yaw, int(paint)))
         self.counts["parked_cars"] += 1
+
+    def _park(self) -> ParkedCars:
+        """Meshes the parked cars there for the whole recording; returns the ones that come or go."""
+        slots = self.kerb_slots
+        centre = np.array([c for c, _, _ in slots]).reshape(-1, 3)
+        yaw, paint = np.array([y for _, y, _ in slots]), np.array([k for _, _, k in slots], int)
+        p = self.p
+        cars = timeline(centre, yaw, paint, p.parking_stay_mean_min, p.parking_refill_probability,
+                        p.parking_shift_m, p.seed)
+        stays = cars.permanent(self.duration_s)
+        cars.take(stays).add_to(self.mesh)
+        changing = ~stays & (cars.arrive < self.duration_s)  # not those that come after the recording
+        self.counts["parked_cars_changing"] = int(changing.sum())
+        return cars.take(changing)
 
     def build(self) -> World:
         self._ground()
@@ -226,14 +245,18 @@ class CityBuilder:
             for side in (1, -1):
                 self._lots(run, side)
                 self._furniture(run, side)
+        self.suburb.finish()  # the ground and the clutter
+        parked = self._park()
         v, f = self.mesh.arrays()
         counts = dict(self.counts, triangles=len(f))
         log.info("city built: %s", counts)
         poles = np.array(self.poles).reshape(-1, 3)
         return World(vertices=v, triangles=f, road=self.road, poles=poles, counts=counts,
-                     kinds=self.mesh.kinds())
+                     kinds=self.mesh.kinds(), parked=parked)
 
 
-def build_world(T_world_lidar: np.ndarray, params: WorldParams = WorldParams()) -> World:
-    """Build the static city around a trajectory of LiDAR poses (N, 4, 4), deterministic from the seed."""
-    return CityBuilder(RoadNetwork(T_world_lidar, params.road), params).build()
+def build_world(T_world_lidar: np.ndarray, params: WorldParams = WorldParams(),
+                duration_s: float = np.inf) -> World:
+    """Build the city around a trajectory of LiDAR poses (N, 4, 4) recorded over ``duration_s`` seconds,
+    deterministic from the seed. Parked cars that come or go within it are in ``World.parked``."""
+    return CityBuilder(RoadNetwork(T_world_lidar, params.road), params, duration_s).build()

@@ -1,0 +1,134 @@
+"""Rendering a scan with the HDL-64E's effects (:mod:`dslam.sim.sensor_model`): the rolling sweep's rays,
+one cast, then which beams return and where. Random draws are seeded by (sensor seed, frame).
+
+Where the time goes (KITTI-08, 2 cores, 31 ms a scan): the cast 12 ms, which beams return and where
+9 ms, the rolling sweep's rays 3.5 ms, the surfaces and moving objects 3.5 ms. Splitting the returns
+into beam blocks computed in two threads gained under 1 ms, and was not kept.
+
+Frames: rays are cast in the world frame; points come out in the sensor frame at mid-sweep (m).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import open3d as o3d
+
+from dslam.sim import sweep
+from dslam.sim.sensor_model import SweepMode, incidence_sigma, mix_edges, return_probability
+from dslam.sim.surfaces import Surface, Surfaces
+
+MOVING = Surfaces.uniform(1, Surface.CAR_MID)  # an overlay without surfaces: mid-grey paint
+
+
+class EffectsRenderer:
+    """The effects path of :class:`dslam.sim.lidar.Lidar` (which holds the ray tables it reads)."""
+
+    def __init__(self, lidar):
+        self.lidar = lidar
+        p = lidar.params
+        k = np.arange(p.beams * p.azimuth_steps)  # a beam-major ray's place in column-major (A, B) order
+        self._column_major = (k % p.azimuth_steps) * p.beams + k // p.azimuth_steps
+
+    def world_rays(self, T_mid, neighbours):
+        """(N, 6) world rays and (A, 4, 4) column poses (None for an instantaneous sweep)."""
+        lid = self.lidar
+        p = lid.params
+        if lid.params.effects.sweep.mode is SweepMode.INSTANT:
+            return lid.world_rays(T_mid), None
+        B, A = p.beams, p.azimuth_steps
+        poses = sweep.column_poses(neighbours[0], T_mid, neighbours[1], lid.fraction)
+        grid = np.empty((B, A, 6), np.float32)
+        grid[..., :3] = poses[None, :, :3, 3]
+        R = poses[:, :3, :3].astype(np.float32)
+        grid[..., 3:] = _rotate_columns(R, lid.directions.reshape(B, A, 3))
+        return grid.reshape(-1, 6), poses
+
+    def render(self, static_scene, T_mid, frame_index, overlay, surfaces, neighbours):
+        """The scan at mid-sweep pose ``T_mid`` (see :meth:`dslam.sim.lidar.Lidar.render`)."""
+        from dslam.sim.lidar import Scan
+
+        lid = self.lidar
+        p, fx = lid.params, lid.params.effects
+        rays, poses = self.world_rays(T_mid, neighbours)
+        out = static_scene.cast_rays(o3d.core.Tensor.from_numpy(np.ascontiguousarray(rays)))
+        rng_hit = out["t_hit"].numpy()
+        normals, prim = out["primitive_normals"].numpy(), out["primitive_ids"].numpy()
+        if surfaces is None:  # one material for everything
+            surf, tri = Surfaces.uniform(1, Surface.BUILDING), np.zeros(len(prim), np.int64)
+        else:
+            surf, tri = surfaces, np.where(np.isfinite(rng_hit), prim, 0).astype(np.int64)
+        refl, spec, depth = surf.reflectance[tri], surf.specular[tri], surf.penetration_m[tri]
+        label = np.zeros(len(rng_hit), np.uint8)
+        j, n_dyn, oprim = lid.cast_overlay(T_mid, rays, rng_hit, label, overlay)
+        if len(j):
+            normals[j], s = n_dyn, overlay.surfaces
+            if s is None:
+                s, oprim = MOVING, np.zeros_like(oprim)
+            refl[j], spec[j], depth[j] = s.reflectance[oprim], s.specular[oprim], s.penetration_m[oprim]
+        T_mid_col = None
+        if fx.sweep.mode is SweepMode.COMPENSATED:  # what the navigation believes of each column's pose
+            sw = fx.sweep
+            E = sweep.nav_twist_error(np.random.default_rng([p.seed, int(frame_index), 1]),
+                                      sw.nav_velocity_sigma_mps, sw.nav_yaw_rate_sigma_dps, 1.0 / p.rate_hz)
+            T_mid_col = _with_error(np.linalg.inv(T_mid)[None] @ poses, E, lid.fraction).astype(np.float32)
+        offset = int(np.random.default_rng([p.seed, int(frame_index)]).integers(lid.table_size))
+        hit, points, stamps = self._returns(rays, rng_hit, label, normals, refl, spec, depth, T_mid_col,
+                                            offset, int(frame_index))
+        return Scan(points, label[hit], stamps)
+
+    def _returns(self, rays, rng_hit, label, normals, refl, spec, depth, T_mid_col, offset, frame_index):
+        """(ray indices, points, per-point times) of the beams that return, from the cast's ranges
+        ``rng_hit``, labels and what they hit (ranges and labels changed in place)."""
+        lid = self.lidar
+        p, r = lid.params, lid.params.effects.returns
+        B, A = p.beams, p.azimuth_steps
+        rng = np.random.default_rng([p.seed, frame_index, 2])
+        d, nrm = rays[:, 3:], normals
+        cos_inc = np.abs(d[:, 0] * nrm[:, 0] + d[:, 1] * nrm[:, 1] + d[:, 2] * nrm[:, 2])
+        # a canopy: the beam enters the crown and returns from a leaf somewhere inside it
+        porous = np.flatnonzero(depth > 0) if r.canopy_penetration else np.zeros(0, np.int64)
+        if len(porous):
+            dp = depth[porous]
+            rng_hit[porous] += np.minimum(rng.exponential(dp), 3.0 * dp)
+        if r.mixed_returns:
+            rng_hit, mixed, nearer = mix_edges(rng_hit, B, r.beam_divergence_mrad, A, r.mixed_min_gap_m, rng)
+            label[mixed] = label[nearer]  # a point between a car and the wall is the one it lies nearer
+        o0, o1 = offset, offset + len(rng_hit)
+        rng_hit += lid.noise_table[o0:o1] + lid.ray_offset
+        if r.beam_divergence_mrad > 0:
+            finite = np.isfinite(rng_hit)
+            sigma = incidence_sigma(rng_hit[finite], cos_inc[finite], r.beam_divergence_mrad)
+            unit = lid.unit_table[o0:o1][finite]  # standard normals, as the range noise
+            rng_hit[finite] += (sigma * unit).astype(np.float32)
+        keep = (rng_hit >= p.min_range_m) & (rng_hit <= p.max_range_m)
+        keep &= lid.kept_table[o0:o1]
+        cand = np.flatnonzero(keep)
+        prob = return_probability(rng_hit[cand], cos_inc[cand], refl[cand], spec[cand], r)
+        hit = cand[rng.random(len(cand), dtype=np.float32) < prob]
+        stamps = np.zeros(0)
+        reported = lid.reported
+        if T_mid_col is not None:  # every point moved to the mid-sweep frame, on the grid
+            r_grid = np.where(np.isfinite(rng_hit), rng_hit, 0.0).reshape(B, A, 1)
+            local = reported.reshape(B, A, 3) * r_grid
+            # column-major (A, B, 3) as the products come out: pick the hits there, without a transpose
+            moved = np.matmul(local.transpose(1, 0, 2), T_mid_col[:, :3, :3].transpose(0, 2, 1))
+            moved += T_mid_col[:, None, :3, 3]
+            points = np.take(moved.reshape(-1, 3), self._column_major[hit], axis=0).astype(np.float64)
+        else:
+            points = (reported[hit] * rng_hit[hit, None]).astype(np.float64)
+            if p.effects.sweep.mode is SweepMode.RAW:
+                stamps = lid.fraction[hit % A]
+        return hit, points, stamps
+
+
+def _rotate_columns(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``R[a] @ v[b, a]`` for (A, 3, 3) rotations and (B, A, 3) vectors: one small matrix product per
+    column (a stacked matmul is three times faster here than element-wise sums or einsum)."""
+    return np.matmul(v.transpose(1, 0, 2), R.transpose(0, 2, 1)).transpose(1, 0, 2)
+
+
+def _with_error(T_mid_col: np.ndarray, E: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Column poses relative to mid-sweep as a navigation with a motion error ``E`` per sweep believes
+    them: the error grows linearly with the column's time from mid-sweep."""
+    err = sweep.interpolate(np.eye(4), E, s - 0.5)
+    return err @ T_mid_col
