@@ -51,3 +51,16 @@ def test_range_image_sees_through_free_space_only():
     assert img.seen_through(np.array([[10.0, 0.0, 0.0]]))[0]  # in front of the wall: the beams passed it
     assert not img.seen_through(np.array([[30.0, 0.0, 0.0]]))[0]  # behind the wall: hidden, no evidence
     assert not img.seen_through(np.array([[0.0, 0.0, 20.0]]))[0]  # above every beam: no evidence
+
+
+def test_beams_that_do_not_return_are_no_evidence_unless_told_how_far_they_went():
+    """A real beam without a return may have met glass, dark paint or grazing asphalt: by default a block of
+    pixels with no return says nothing of the points in it; ``no_return_m`` takes them as free that far."""
+    from dslam.mapping.rangeimage import RangeImageParams
+
+    y = np.linspace(-5, 5, 200)
+    wall = np.array([[20.0, v, z] for v in y[np.abs(y) > 2.0] for z in np.linspace(-1, 1, 40)])  # a gap
+    in_gap = np.array([[10.0, 0.0, 0.0]])
+    assert not RangeImage(wall).seen_through(in_gap)[0]
+    assert RangeImage(wall, RangeImageParams(no_return_m=100.0)).seen_through(in_gap)[0]
+    assert RangeImage(wall).seen_through(np.array([[10.0, 1.75, 0.0]]))[0]  # before the wall: still free

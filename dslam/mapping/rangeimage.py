@@ -4,6 +4,13 @@ A point p (sensor frame of the scan) falls in pixel (elevation, azimuth) of the 
 through* p when the returns around that pixel all lie farther than p by a margin: the beams passed p's
 place without hitting anything there. Pixels without a return are unknown (no evidence either way), so
 a surface outside the scan's view, or hidden behind something nearer, is never called seen-through.
+
+A block of pixels with no return at all is unknown too, by default: on a real sensor a beam that does
+not return has as often met a surface it cannot see (dark paint, glass, asphalt at grazing incidence or
+beyond the detection level) as free space. Taking such blocks as free (``no_return_m``, the rule of the
+ideal simulated sensor, whose beams always return from what they hit) removed 14 % of the static points
+of simulated KITTI-08's first 80 frames under ``realism: kitti`` against 2.2 % without it (ground-truth
+poses, no ground guard).
 """
 
 from __future__ import annotations
@@ -22,8 +29,8 @@ class RangeImageParams(BaseModel):
     margin_m: float = Field(0.5, ge=0, description="a return must lie this much farther than the point ...")
     margin_per_m: float = Field(0.03, ge=0, description="... plus this much per metre of range")
     max_range_m: float = Field(100.0, gt=0, description="farther points are not tested")
-    no_return_m: float = Field(100.0, gt=0,
-                               description="beams of a pixel block with no return reached this far")
+    no_return_m: float | None = Field(None, gt=0, description="beams of a pixel block with no return "
+                                      "reached this far (None: such a block is no evidence)")
     dropouts: int = Field(1, ge=0, description="missing returns tolerated in a pixel block (sensor dropouts)")
 
 
@@ -59,9 +66,9 @@ class RangeImage:
             self.row_of = np.where((bins >= beams[0] - gap) & (bins <= beams[-1] + gap), nearest, -1)
         img = img[beams]
         # Around each pixel (a block of neighbourhood pixels each side, wrapping in azimuth): with at most
-        # `dropouts` pixels missing, the nearest return; in a block with no return at all (sky, or nothing
-        # within range), the beams went far; in a block of mixed known and unknown pixels, no evidence
-        # (0, nearer than anything).
+        # `dropouts` pixels missing, the nearest return; in a block with no return at all, no evidence
+        # unless no_return_m says how far such beams went; in a block of mixed known and unknown pixels,
+        # no evidence (0, nearer than anything).
         size = (2 * params.neighbourhood + 1,) * 2
         mode = ("nearest", "wrap")
         if img.size == 0:
@@ -73,7 +80,7 @@ class RangeImage:
         nearest_return = minimum_filter(img, size=size, mode=mode)
         near = np.where(missing <= params.dropouts, nearest_return, 0.0)
         far = missing >= size[0] * size[1]
-        self.near = np.where(far, params.no_return_m, near).astype(np.float32)
+        self.near = np.where(far, params.no_return_m or 0.0, near).astype(np.float32)
 
     def seen_through(self, points: np.ndarray) -> np.ndarray:
         """(N,) bool: points (N, 3, this scan's sensor frame) whose place the scan saw free."""
