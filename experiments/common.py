@@ -67,8 +67,9 @@ def _same(stored, new) -> bool:
 
 
 def run_conditions(conditions: list[Condition], root: Path = RUNS,
-                   workers: int | None = None) -> dict[str, dict]:
-    """Run every condition (cached ones are read back) on ``workers`` processes; summaries by name."""
+                   workers: int | None = None, cached_only: bool = False) -> dict[str, dict]:
+    """Run every condition (cached ones are read back) on ``workers`` processes; summaries by name.
+    ``cached_only``: read back the finished ones, run nothing (a long experiment's table so far)."""
     from rich.progress import track
 
     root.mkdir(parents=True, exist_ok=True)
@@ -79,7 +80,7 @@ def run_conditions(conditions: list[Condition], root: Path = RUNS,
             out[c.name] = s
         else:
             todo.append(c)
-    if todo:
+    if todo and not cached_only:
         with ProcessPoolExecutor(max_workers=workers or min(len(todo), os.cpu_count() or 1)) as pool:
             jobs = [(c, root / c.name) for c in todo]
             for c, s in zip(todo, track(pool.map(_run, jobs), total=len(jobs), description="conditions")):

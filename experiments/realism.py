@@ -142,10 +142,11 @@ def main(argv=None) -> None:
     ap.add_argument("--sequences", default=",".join(PUBLISHED))
     ap.add_argument("--frames", type=int, help="only the first N frames of each sequence (for tests)")
     ap.add_argument("--no-effects", action="store_true", help="skip the per-effect runs on 08")
+    ap.add_argument("--cached-only", action="store_true", help="tabulate the finished runs, run nothing")
     a = ap.parse_args(argv)
     sequences = a.sequences.split(",")
     conds = conditions(a.config, a.gt, sequences, not a.no_effects, a.overrides, a.frames)
-    summaries = run_conditions(conds, a.runs, a.workers)
+    summaries = run_conditions(conds, a.runs, a.workers, a.cached_only)
     publish(a.out, "realism", table(summaries, sequences, a.runs, command_line()))
     (a.out / "realism.json").write_text(json.dumps(rows(summaries, sequences), indent=1))
     seq = "08" if "08" in sequences else sequences[0]

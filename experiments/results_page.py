@@ -32,6 +32,7 @@ EXPERIMENTS = [  # (results file, what it reproduces, command)
     ("net_faults.md", "networked robots, faults", ["experiments/net_faults.py"]),
     ("realism.md", "the simulator against KISS-ICP's published drift on KITTI 00-10",
      ["experiments/realism.py"]),
+    ("presets.md", "the demo under realism: ideal and kitti, side by side", ["experiments/presets.py"]),
 ]
 
 
@@ -58,6 +59,29 @@ runs they name. The sections under [Experiments](#experiments) are generated.
 
 ## Demo run
 
+Since issue 15 `make demo` runs on `realism: kitti`: the HDL-64E's effects and Karlsruhe's suburb
+([docs/datasets.md](../docs/datasets.md)). [presets.md](#presetsmd) sets the two presets side by side,
+from one run of each (`python experiments/presets.py`). Under `kitti`, odometry drifts 0.41 / 0.68 %
+(r0 / r1; KISS-ICP on the real 08 scans: 0.82 %). The joint ATE is 3.62 / 3.45 m, against 3.83 / 3.50 m
+for odometry alone: the back end now beats odometry on both robots, though by little, and the figures
+sit beside the paper's 3.0 / 3.98 m on real KITTI-08. There are 61 loops, none false. Online recall@1
+falls from 0.98 to 0.80 (the goal is 0.8). Offline recall@1 falls from 0.77 to 0.40 for RING and from
+0.74 to 0.37 for Scan Context: parked cars change between visits, and hedges and canopies return
+differently on every scan. PCM rejects all 18 injected outliers and keeps every true loop.
+
+The global map is the part that failed. Treating a block of beams without any return as free space
+had removed 23 % of the static points. That rule is now off: on a real sensor a missing return is as
+often a surface it cannot see (dark paint, glass, grazing asphalt) as free space
+([docs/map.md](../docs/map.md)). Static removal is now 5.0 / 4.9 % (goal 1 %) and dynamic removal
+88.5 / 87.6 % (goal 95 %). Parked cars that left between visits (the `changed` label) are removed at
+20.5 / 11.3 %: only eq. 5, with the other robot's view, can see that they left. The map's median
+distance to the truth is 2.10 / 1.72 m, which is the trajectory's error.
+
+The ablation, the DiSCo-like comparison, repeatability and the PR curves are not yet re-run on `kitti`:
+their sections below are on `realism: ideal`, as is the rest of this section (the code as of issue 14).
+
+### realism: ideal
+
 `make demo` (= `dslam run configs/kitti08_2robots.yaml --out results`) on the 2-core machine: two robots on
 simulated KITTI-08, r0 = frames [0, 1500), r1 = [1600, 4071), sliding-window back end; figures from the
 run's `summary.json` (the key is named with each part). "Joint" is both robots in r0's frame after one
@@ -81,7 +105,7 @@ Without `../shared` (a fresh clone), `make demo` runs the procedural route
 (`configs/procedural_2robots.yaml`) instead: joint ATE 0.22 / 0.29 m (odometry 0.25 / 0.19), 238 loops
 accepted, 0 false, 4:21 for the robots.
 
-### Cost
+#### Cost
 
 KISS-ICP alone on the same scans, timed in the same run, against everything a robot computes (`summary.json`
 -> `robots.*.timing`; scan simulation excluded), from a run of the code as of issue 14 alone on the
@@ -91,14 +115,14 @@ faster). The whole run, both robots in one process plus simulation and evaluatio
 6.4 min of wall time. (An earlier run on a machine shared with a benchmark gave 1.56x / 1.51x: odometry
 alone was then 104.5 / 152.2 s, so the ratios move with the load as much as with the code.)
 
-### Back-end step time
+#### Back-end step time
 
 The same inputs replayed into each back end (Figure 4; `python experiments/backend_timing.py`,
 [backend_timing.md](#backend_timingmd)): the sliding window stays flat at 0.15 ms a step (median 0.11, p99
 0.5-0.6); global iSAM2 0.6-0.8 ms; global batch LM grows from 1.9 ms on average to 3.1 ms (r0) and from 3.5
 to 5.0 ms (r1) over the last tenth of the run. The step times inside the demo run are in the table above.
 
-### Global map
+#### Global map
 
 `summary.json` -> `map`; `results/maps/`. r0's map holds its own keyframe points and r1's 2.5D submaps as
 cell columns, and the other way round.
@@ -121,7 +145,7 @@ Dynamic removal misses the 95 % goal by 1-2 points; what it misses is mostly far
 0.3 m of the ground, where grazing beams give no evidence). Voxel-filtering a 3.4 M-point map once took 5.3
 s.
 
-### Inter-robot loops
+#### Inter-robot loops
 
 `summary.json` -> `loops`, both robots together:
 
@@ -136,7 +160,7 @@ verification 28 ms a query, ICP 57 ms a candidate (medians); in isolation
 ([results/bench_place.md](results/bench_place.md)) 1.2 ms, 2.2 ms against 2000 descriptors, and 2.2 ms per
 verified candidate.
 
-### Submap messages
+#### Submap messages
 
 `summary.json` -> `bandwidth`; the paper's figures are per message on its own data.
 

@@ -139,6 +139,13 @@ def test_realism_on_a_tiny_input(tmp_path):
     calibration = resolved["sensor"]["effects"]["calibration"]
     assert resolved["realism"] == "kitti" and calibration["vertical_error_deg"] < 0  # the preset applies
     assert "| suburb content |" in text and "| parked cars changing |" in text
+    # the table so far of a longer experiment: finished runs read back, nothing run
+    kf.write_poses(gt / "09.txt", poses[:40])
+    kf.write_times(gt / "09_times.txt", times[:40])
+    realism.main(["--config", str(_tiny_config(tmp_path)), "--gt", str(gt), "--sequences", "08,09",
+                  "--frames", "30", "--runs", str(runs), "--out", str(res), "--cached-only", "--no-effects",
+                  "--set", "dataset.sim.traffic_enabled=false"])
+    assert "| 08 |" in (res / "realism.md").read_text() and not (runs / "seq09").exists()
     assert (res / "realism_scan.png").stat().st_size > 1000
 
 
