@@ -41,9 +41,6 @@ class World:
     parked: ParkedCars | None = None  # the parked cars that come or go during the recording (not meshed)
 
 
-_rect = Placer.outline  # a rectangle's sample points (edges every ~1 m and centre), as the suburb's
-
-
 class CityBuilder(Placer):
     """Places the city's objects along a :class:`RoadNetwork`; :meth:`build` returns a :class:`World`."""
 
@@ -99,11 +96,11 @@ class CityBuilder(Placer):
 
     # 2. lots: buildings, or gaps with fences ------------------------------------------------------------
     def _building(self, centre, t, n, length, depth, height, yaw) -> bool:
-        fp = _rect(centre, t, n, length, depth)
+        fp = self.outline(centre, t, n, length, depth)
         if not self._clear(fp, self.p.road.half_width_m + 1.0):
             return False
         if self.p.verge_rise_m > 0 or self.p.verge_unevenness_m > 0:  # a sloping lot: the wing's ground too
-            fp = np.vstack([fp, _rect(centre + 0.4 * depth * n, t, n, length, 1.8 * depth)])
+            fp = np.vstack([fp, self.outline(centre + 0.4 * depth * n, t, n, length, 1.8 * depth)])
         z0 = float(self.suburb.ground_z(fp).min()) - 0.5
         self.mesh.boxes(centre, z0, np.array([[length, depth, height + 0.5]]), yaw)
         if self.rng.random() < 0.4:  # a wing at the back, of another height
@@ -113,7 +110,7 @@ class CityBuilder(Placer):
         if self.rng.random() < 0.3:  # a porch or bay on the facade
             bl, bd = self._u((2.0, 5.0)), self._u((0.6, 1.8))
             bc = centre + t * self._u((-0.3, 0.3)) * length - n * (depth + bd) / 2
-            if self._clear(_rect(bc, t, n, bl, bd), self.p.road.half_width_m + 0.5):
+            if self._clear(self.outline(bc, t, n, bl, bd), self.p.road.half_width_m + 0.5):
                 self.mesh.boxes(bc, z0, np.array([[bl, bd, self._u((2.5, 4.0)) + 0.5]]), yaw)
         self.counts["buildings"] += 1
         return True
@@ -121,7 +118,7 @@ class CityBuilder(Placer):
     def _fence(self, centre, t, n, length, yaw, lot) -> None:
         wall = self.rng.random() < 0.4
         size = np.array([[length, 0.3 if wall else 0.08, self._u((1.4, 2.6) if wall else (0.9, 1.8))]])
-        fp = _rect(centre, t, n, length, size[0, 1])
+        fp = self.outline(centre, t, n, length, size[0, 1])
         if self._clear(fp, self.p.road.half_width_m + 0.3):
             z0 = float(self.suburb.ground_z(fp).min()) - 0.2
             for u, piece in self.suburb.pieces(lot, length):  # open at the lot's driveway
@@ -216,7 +213,7 @@ class CityBuilder(Placer):
                 self.counts["signs"] += 1
 
     def _parked_car(self, centre: np.ndarray, t: np.ndarray, n: np.ndarray, yaw: float) -> None:
-        fp = _rect(centre, t, n, 4.5, 1.9)
+        fp = self.outline(centre, t, n, 4.5, 1.9)
         if not self._clear(fp, 2.0):
             return
         z0 = float(self.road.ground_z(centre[None])[0])
