@@ -61,6 +61,22 @@ def cached(c: Condition, root: Path) -> dict | None:
     return json.loads((out / "summary.json").read_text())
 
 
+def reuse(c: Condition, root: Path, runs: Path = RUNS) -> dict | None:
+    """An identical finished run kept by another experiment (the demo is the ablation's ``sw_25d``), linked
+    in as ``root/c.name``; None if there is none."""
+    link = root / c.name
+    if link.exists() or link.is_symlink():
+        return None
+    for other in sorted(runs.glob("*/*/resolved.json")):
+        if other.parent.parent.resolve() == root.resolve():
+            continue
+        s = cached(Condition(other.parent.name, c.config, c.overrides), other.parent.parent)
+        if s is not None:
+            link.symlink_to(other.parent.resolve(), target_is_directory=True)
+            return s
+    return None
+
+
 def _same(stored, new) -> bool:
     """Equal configs, where a key the stored one lacks (an option added since, at its default) is ignored,
     also inside lists (the robots)."""
@@ -80,7 +96,7 @@ def run_conditions(conditions: list[Condition], root: Path = RUNS,
     root.mkdir(parents=True, exist_ok=True)
     out, todo = {}, []
     for c in conditions:
-        s = cached(c, root)
+        s = cached(c, root) or reuse(c, root)
         if s is not None:
             out[c.name] = s
         else:
