@@ -146,3 +146,10 @@ def moved_grid(g, T):
     c, s = np.cos(T.theta), np.sin(T.theta)
     t = -np.array([[c, s], [-s, c]]) @ np.array([T.dx, T.dy])
     return warp(g, MapTransform(float(t[0]), float(t[1]), -T.theta), g.shape, g.centre)
+
+
+def circle_keyframes(n: int = 90, radius: float = 40.0, step_m: float = 4.0, z: float = 0.0) -> list:
+    """Keyframe poses ``step_m`` apart driving counter-clockwise round a circle, past the start (a revisit
+    of its own path)."""
+    return [make_T(rot_z(a + np.pi / 2), np.array([radius * np.cos(a), radius * np.sin(a), z]))
+            for a in np.arange(n) * step_m / radius]

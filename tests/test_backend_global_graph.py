@@ -100,3 +100,44 @@ def test_replay_gives_another_back_end_the_same_problem():
     assert np.abs(_positions(sw.trajectory()) - _positions(again.trajectory())).max() < 1e-6
     with pytest.raises(ValueError, match="unknown"):
         replay([("teleport", 1)], again)  # not an event of dslam.backend.events
+
+
+def _own_loops(backend, truth, odo, revisit_from=70, lap=63):
+    """Feed a drifting robot's keyframes with loops from keyframe k back to k - lap (the same place)."""
+    for k, T in enumerate(odo):
+        backend.add_keyframe(k, T)
+        if k >= revisit_from:
+            i = k - lap
+            backend.add_own_loop(i, k, inv(truth[i]) @ truth[k], loop_id=("r0", i, k))
+    return backend
+
+
+@pytest.mark.parametrize("solver", list(Solver))
+def test_a_drifting_robot_revisiting_its_start_is_corrected_by_its_own_loops(solver):
+    from tests.helpers import circle_keyframes
+
+    truth = circle_keyframes(90)  # 63 keyframes a lap
+    odo = drifting(truth, 0.003)
+    gl = _own_loops(GlobalGraph(GlobalParams(solver=solver, odom_sigmas=ODOM)), truth, odo)
+    est, tr = gl.trajectory(), dict(enumerate(truth))
+    err = np.linalg.norm(_positions(est) - _positions(tr), axis=1)
+    odo_err = np.linalg.norm(_positions(dict(enumerate(odo))) - _positions(tr), axis=1)
+    # the loops close the lap (to cm); what drifted before the first one is only spread over the lap
+    closure = max(np.linalg.norm((inv(est[k - 63]) @ est[k])[:3, 3] - (inv(tr[k - 63]) @ tr[k])[:3, 3])
+                  for k in range(70, 90))
+    assert odo_err.max() > 8.0 and err.max() < 0.3 * odo_err.max() and closure < 0.05
+    assert any(type(e).__name__ == "OwnLoopAdded" for e in gl.inputs)
+
+
+def test_own_loops_move_the_sliding_window_and_replay_into_the_global_graph():
+    from dslam.backend.replay import replay
+    from tests.helpers import circle_keyframes
+
+    truth = circle_keyframes(90)
+    odo = drifting(truth, 0.003)
+    sw = _own_loops(SlidingWindow(SlidingWindowParams(window_keyframes=10, odom_sigmas=ODOM)), truth, odo)
+    last = np.linalg.norm(sw.trajectory()[89][:3, 3] - truth[89][:3, 3])
+    assert last < 0.4 * np.linalg.norm(odo[89][:3, 3] - truth[89][:3, 3])  # the window follows its loops
+    assert sw.remove_loop(("r0", 89 - 63, 89))  # the newest loop is still in the window
+    again = replay(sw.inputs, GlobalGraph(GlobalParams(odom_sigmas=ODOM)))
+    assert len(again.step_ms) == len(sw.step_ms)

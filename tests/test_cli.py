@@ -66,6 +66,9 @@ def test_run_writes_the_results_folder(tmp_path, backend):
     budget = s["robots"]["r1"]["timing"]
     assert budget["vs_odometry"] >= 1.0 and budget["real_time_factor"] > 0 and budget["data_s"] > 4.0
     assert {"candidates", "accepted", "false_positive"} <= set(s["loops"])
+    intra = s["loops"]["intra"]  # the robots' own loops, scored like the others
+    assert {"candidates", "accepted", "true_positive", "false_positive", "recall_at_1"} <= set(intra)
+    assert intra["false_positive"] == 0 and "intra" in s["loops"]["per_robot"]["r0"]
     assert "x odometry" in (out / "summary.md").read_text()
     m = s["map"]["r0"]  # the reference: its map is in the shared frame (r1 here never meets r0)
     assert m["frame"] == "shared" and m["map_points"] > 1000 and m["memory_mb"] > 0 and len(m["growth"]) >= 2

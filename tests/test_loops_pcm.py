@@ -81,3 +81,35 @@ def test_incremental_acceptance_equals_the_batch_maximum_clique():
         else:
             pcm.add(LoopHypothesis(i, j, se2_to_T(*rng.uniform(-30, 30, 2), rng.uniform(-3, 3)), A[i], Bo[j]))
     assert len(pcm.accepted) == len(_max_clique(pcm.adjacency, set(range(len(pcm.loops)))))
+
+
+def _lap():
+    """One robot on a 63-keyframe lap (4 m apart) of a circle and on into a second; odometry drifts in yaw."""
+    from tests.helpers import circle_keyframes, drifting
+
+    truth = circle_keyframes(90)
+    return truth, drifting(truth, 0.0005)
+
+
+def test_own_loops_agree_with_odometry_within_the_drift_over_their_path_and_a_wrong_one_does_not():
+    truth, odo = _lap()
+    pcm = Pcm(PcmParams())
+    true = LoopHypothesis(5, 68, inv(truth[5]) @ truth[68], odo[5], odo[68])
+    assert pcm.agrees_with_odometry(true, travel_m=63 * 4.0)
+    assert not pcm.agrees_with_odometry(true, travel_m=0.0)  # without travel, the drift is too large
+    wrong = LoopHypothesis(5, 68, true.T_own_peer @ se2_to_T(8.0, -6.0, 0.5), odo[5], odo[68])
+    assert not pcm.agrees_with_odometry(wrong, travel_m=63 * 4.0)
+
+
+def test_a_wrong_own_loop_that_passes_the_odometry_check_is_left_out_of_the_clique():
+    truth, odo = _lap()
+    pcm = Pcm(PcmParams())
+    for j in range(66, 90, 2):
+        pcm.add(LoopHypothesis(j - 63, j, inv(truth[j - 63]) @ truth[j], odo[j - 63], odo[j]))
+    # the next keyframe's place, 4 m along the street: plausible against a lap of drift, not against the
+    # other loops
+    wrong = LoopHypothesis(10, 75, inv(truth[11]) @ truth[75], odo[10], odo[75])
+    assert pcm.agrees_with_odometry(wrong, travel_m=65 * 4.0)
+    pcm.add(wrong)
+    accepted = {(loop.i, loop.j) for loop in pcm.accepted_loops()}
+    assert accepted == {(j - 63, j) for j in range(66, 90, 2)}

@@ -9,8 +9,8 @@ from dslam.robot.loop_sync import LoopSync, NullLoopSync, make_loop_sync
 class FakeDetector:
     """PCM's accepted sets, set by the test."""
 
-    def __init__(self):
-        self.pcm = {}
+    def __init__(self, name="r0"):
+        self.pcm, self.name = {}, name
 
     def accepted(self, peer):
         return self.pcm.get(peer, [])
@@ -23,6 +23,9 @@ class FakeBackend:
 
     def add_loop(self, peer, i, T_odom_peer, T_own_peer, j, loop_id):
         self.added.append(loop_id)
+
+    def add_own_loop(self, i, j, T_i_j, loop_id):
+        self.added.append(("own",) + loop_id)
 
     def remove_loop(self, loop_id):
         self.removed.append(loop_id)
@@ -83,3 +86,14 @@ def test_the_null_loop_detector_accepts_nothing():
     det.add_own(0, None, np.eye(4), None)
     det.add_peer("r1", 0, None, np.eye(4))
     assert det.pcm == {} and det.accepted("r1") == []
+
+
+def test_own_loops_go_to_the_back_end_as_own_loops_once_both_keyframes_are_in_it():
+    det, be = FakeDetector("r0"), FakeBackend(keyframes=[0, 1, 2])
+    sync = LoopSync(det, be)
+    det.pcm = {"r0": [_loop(0, 2), _loop(1, 3)], "r1": [_loop(1, 3)]}  # own keyframe 3 is not in yet
+    sync.sync()
+    assert sorted(be.added) == [("own", "r0", 0, 2), ("r1", 1, 3)]
+    be.estimate[3] = np.eye(4)
+    sync.sync()
+    assert ("own", "r0", 1, 3) in be.added and len(be.added) == 3

@@ -60,6 +60,21 @@ class LoopAdded:
 
 
 @dataclass(frozen=True, eq=False)
+class OwnLoopAdded:
+    """``add_own_loop``: a loop between own keyframes ``i`` and ``j`` (an intra-robot loop).
+
+    - ``i``, ``j``: own keyframe ids;
+    - ``T_i_j``: (4, 4) keyframe j's pose in keyframe i's frame, the loop's measurement (m);
+    - ``loop_id``: names the loop for a later :class:`LoopRemoved`, or None (then it cannot be removed).
+    """
+
+    i: int
+    j: int
+    T_i_j: np.ndarray
+    loop_id: LoopId | None = None
+
+
+@dataclass(frozen=True, eq=False)
 class PeerGnssAdded:
     """``add_peer_gnss``: the GNSS fix that a peer's submap carried.
 
@@ -82,4 +97,4 @@ class LoopRemoved:
 
 
 #: Every kind of back-end input; :func:`dslam.backend.replay.replay` handles each.
-BackendEvent = KeyframeAdded | LoopAdded | PeerGnssAdded | LoopRemoved
+BackendEvent = KeyframeAdded | LoopAdded | OwnLoopAdded | PeerGnssAdded | LoopRemoved

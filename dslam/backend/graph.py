@@ -10,8 +10,9 @@ Keys are gtsam's ``symbol_shorthand`` (``X(k)`` is ``gtsam.symbol("x", k)``); ``
 window's re-entry variable, ``e`` the GNSS one.
 
 Factors: a prior on the first keyframe, odometry ``Between(x_{k-1}, x_k)``, robust loop factors
-``Between(x_i, q_n) = T_own_peer``, and a weak prior on each ``t_p`` where its first loop placed it (so
-that dropping a peer's last loop never leaves the problem indeterminate). With GNSS fixes (optional,
+``Between(x_i, q_n) = T_own_peer`` with peers and ``Between(x_i, x_j) = T_i_j`` along the own path, and
+a weak prior on each ``t_p`` where its first loop placed it (so that dropping a peer's last loop never
+leaves the problem indeterminate). With GNSS fixes (optional,
 the component :class:`dslam.backend.gnss_factors.GnssFactors` in :attr:`PoseGraphBackend.gnss`): ``e`` =
 ``T_own_enu`` and one factor per fix, on ``(x_k, e)`` for our own, on ``(t_p, e)`` for a peer's.
 Subclasses decide how a problem is solved (:meth:`_solve`), which key stands for own keyframe i in a
@@ -29,7 +30,15 @@ import gtsam
 import numpy as np
 from gtsam.symbol_shorthand import Q, R, T, X
 
-from dslam.backend.events import BackendEvent, KeyframeAdded, LoopAdded, LoopId, LoopRemoved, PeerGnssAdded
+from dslam.backend.events import (
+    BackendEvent,
+    KeyframeAdded,
+    LoopAdded,
+    LoopId,
+    LoopRemoved,
+    OwnLoopAdded,
+    PeerGnssAdded,
+)
 from dslam.backend.gnss_factors import GnssFactors, GraphHooks
 from dslam.backend.params import GraphParams, diagonal
 from dslam.core.geometry import inv
@@ -142,6 +151,19 @@ class PoseGraphBackend(ABC):
         stamps[t_key] = float(self.latest)
         first_loop_factor = graph.size()
         graph.add(gtsam.BetweenFactorPose3(own_key, q_key, gtsam.Pose3(T_own_peer), self.LOOP))
+        idx = self._step(graph, values, stamps)
+        if loop_id is not None:
+            self._loop_factors[loop_id] = idx[first_loop_factor:]
+
+    def add_own_loop(self, i: int, j: int, T_i_j: np.ndarray, loop_id: LoopId | None = None) -> None:
+        """Loop between own keyframes ``i`` and ``j`` (both added already): ``T_i_j`` is keyframe j's pose in
+        keyframe i's frame. ``loop_id`` names the loop for :meth:`remove_loop`."""
+        self.inputs.append(OwnLoopAdded(i, j, T_i_j, loop_id))
+        graph, values, stamps = gtsam.NonlinearFactorGraph(), gtsam.Values(), {}
+        key_i = self._own_key(i, graph, values, stamps)
+        key_j = self._own_key(j, graph, values, stamps)
+        first_loop_factor = graph.size()
+        graph.add(gtsam.BetweenFactorPose3(key_i, key_j, gtsam.Pose3(T_i_j), self.LOOP))
         idx = self._step(graph, values, stamps)
         if loop_id is not None:
             self._loop_factors[loop_id] = idx[first_loop_factor:]

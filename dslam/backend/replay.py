@@ -1,12 +1,19 @@
-"""Feed one back end's recorded inputs (keyframes, loops, peer fixes, removals: the events of
-:mod:`dslam.backend.events`) into another: the same problem, solved by another back end, step for step.
-Used to compare back ends on one run without re-running the robots."""
+"""Feed one back end's recorded inputs (keyframes, loops with peers and own, peer fixes, removals: the
+events of :mod:`dslam.backend.events`) into another: the same problem, solved by another back end, step
+for step. Used to compare back ends on one run without re-running the robots."""
 
 from __future__ import annotations
 
 from collections.abc import Iterable
 
-from dslam.backend.events import BackendEvent, KeyframeAdded, LoopAdded, LoopRemoved, PeerGnssAdded
+from dslam.backend.events import (
+    BackendEvent,
+    KeyframeAdded,
+    LoopAdded,
+    LoopRemoved,
+    OwnLoopAdded,
+    PeerGnssAdded,
+)
 from dslam.backend.graph import PoseGraphBackend
 
 
@@ -18,6 +25,8 @@ def apply(event: BackendEvent, backend: PoseGraphBackend) -> None:
         case LoopAdded():
             backend.add_loop(event.peer, event.i, event.T_odom_peer_j, event.T_own_peer, j=event.j,
                              loop_id=event.loop_id)
+        case OwnLoopAdded():
+            backend.add_own_loop(event.i, event.j, event.T_i_j, loop_id=event.loop_id)
         case PeerGnssAdded():
             backend.add_peer_gnss(event.peer, event.T_odom_peer_j, event.gnss)
         case LoopRemoved():

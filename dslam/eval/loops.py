@@ -1,9 +1,10 @@
-"""Inter-robot loops measured against ground truth.
+"""Loops measured against ground truth: between robots, and along each robot's own path (``intra``).
 
 A ground-truth revisit is a pair of keyframes of two robots closer than ``revisit_m`` (x-y). An accepted
 loop is a true positive when its ``T_own_peer`` is within ``tp_trans_m`` and ``tp_yaw_deg`` of the truth.
-recall@1 counts the queries (peer submaps that have a revisit among the own keyframes at query time)
-whose best match is itself a revisit. Coarse and ICP errors are medians over candidates at true places.
+recall@1 counts the queries (peer submaps, or for own loops new keyframes, that have a revisit among the
+own keyframes they could match at query time) whose best match is itself a revisit. Coarse and ICP errors
+are medians over candidates at true places.
 """
 
 from __future__ import annotations
@@ -33,58 +34,76 @@ def _median_err(errs: list[tuple[float, float]]) -> dict[str, float | None]:
     return {"trans_m": float(np.median(a[:, 0])), "yaw_deg": float(np.median(a[:, 1]))}
 
 
+def _score(det, name: str, peers: list[str], gt: dict, revisit_m: float, tp_trans_m: float,
+           tp_yaw_deg: float) -> dict:
+    """Robot ``name``'s loops with ``peers`` (its own name: its intra-robot loops) against ground truth:
+    counts, the candidates' coarse and ICP errors at true places, and its online queries that had a revisit
+    (``ok`` of them answered by one)."""
+    out = {"candidates": 0, "accepted": 0, "true_positive": 0, "false_positive": 0, "queries": 0, "ok": 0,
+           "coarse": [], "refined": []}
+    own_xy = {k: T[:2, 3] for k, T in gt[name].items()}
+    for peer in peers:
+        for loop in det.accepted(peer):
+            t, y = planar_error(loop.T_own_peer, inv(gt[name][loop.i]) @ gt[peer][loop.j])
+            out["accepted"] += 1
+            out["true_positive" if t < tp_trans_m and y < tp_yaw_deg else "false_positive"] += 1
+    for c in det.candidates:
+        if c.peer not in peers:
+            continue
+        out["candidates"] += 1
+        T_true = inv(gt[name][c.own_kf]) @ gt[c.peer][c.peer_kf]
+        if np.linalg.norm(T_true[:2, 3]) < revisit_m:
+            out["coarse"].append(planar_error(from_xyyaw(c.coarse), T_true))
+            if c.refined is not None and c.in_pcm:
+                out["refined"].append(planar_error(from_xyyaw(c.refined), T_true))
+    for q in det.queries:
+        own_then = [k for k in own_xy if k < q.db_size]  # the keyframes the query could match
+        if q.peer not in peers or not own_then:
+            continue
+        d = np.linalg.norm(np.array([own_xy[k] for k in own_then]) - gt[q.peer][q.peer_kf][:2, 3], axis=1)
+        if d.min() < revisit_m:
+            out["queries"] += 1
+            out["ok"] += q.top_own_kf is not None and (
+                np.linalg.norm(own_xy[q.top_own_kf] - gt[q.peer][q.peer_kf][:2, 3]) < revisit_m)
+    return out
+
+
+COUNTS = ("candidates", "accepted", "true_positive", "false_positive")
+
+
+def _total(scores: list[dict]) -> dict:
+    out = {k: sum(s[k] for s in scores) for k in COUNTS}
+    queries, ok = sum(s["queries"] for s in scores), sum(s["ok"] for s in scores)
+    out["recall_at_1"] = ok / queries if queries else None
+    out["queries_with_revisit"] = queries
+    out["coarse_err_median"] = _median_err([e for s in scores for e in s["coarse"]])
+    out["icp_err_median"] = _median_err([e for s in scores for e in s["refined"]])
+    return out
+
+
 def evaluate_loops(run: Run, revisit_m: float = 5.0, tp_trans_m: float = 1.5,
                    tp_yaw_deg: float = 3.0) -> dict:
+    """Inter-robot loops (the top level, with ``per_robot``) and each robot's own loops (``intra``)."""
     robots = run.robots
     if any(n not in run.truth for n in robots):
         return {"note": "no ground truth"}
     gt = {n: gt_kf_poses(robots[n], run.truth[n]) for n in robots}
-    out = {"gt_revisits": 0, "candidates": 0, "accepted": 0, "true_positive": 0, "false_positive": 0}
-    coarse, refined, queries_ok, queries = [], [], 0, 0
-    per_robot = {}
+    inter, intra, per_robot, revisits = [], [], {}, 0
     for name, robot in robots.items():
         det = robot.loops
         if det is None:
             continue
-        mine = {"candidates": len(det.candidates), "accepted": 0, "true_positive": 0, "false_positive": 0}
-        own_xy = {k: T[:2, 3] for k, T in gt[name].items()}
+        own_xy = np.array([T[:2, 3] for T in gt[name].values()])
         for peer in det.peers:
-            peer_xy = {k: T[:2, 3] for k, T in gt[peer].items() if k in det.peer_grids[peer]}
             if name < peer:  # count each unordered robot pair's revisits once
-                A = np.array(list(own_xy.values()))
-                B = np.array(list(peer_xy.values()))
-                if len(A) and len(B):
-                    near = np.linalg.norm(A[:, None] - B[None], axis=2) < revisit_m
-                    out["gt_revisits"] += int(near.sum())
-            for loop in det.accepted(peer):
-                T_true = inv(gt[name][loop.i]) @ gt[peer][loop.j]
-                t, y = planar_error(loop.T_own_peer, T_true)
-                ok = t < tp_trans_m and y < tp_yaw_deg
-                mine["accepted"] += 1
-                mine["true_positive" if ok else "false_positive"] += 1
-        for c in det.candidates:
-            T_true = inv(gt[name][c.own_kf]) @ gt[c.peer][c.peer_kf]
-            if np.linalg.norm(T_true[:2, 3]) < revisit_m:
-                coarse.append(planar_error(from_xyyaw(c.coarse), T_true))
-                if c.refined is not None and c.in_pcm:
-                    refined.append(planar_error(from_xyyaw(c.refined), T_true))
-        for q in det.queries:
-            own_then = [k for k in own_xy if k < q.db_size]
-            if not own_then:
-                continue
-            d = np.linalg.norm(np.array([own_xy[k] for k in own_then]) - gt[q.peer][q.peer_kf][:2, 3], axis=1)
-            if d.min() < revisit_m:
-                queries += 1
-                queries_ok += q.top_own_kf is not None and (
-                    np.linalg.norm(own_xy[q.top_own_kf] - gt[q.peer][q.peer_kf][:2, 3]) < revisit_m)
-        per_robot[name] = mine
-        for k in ("candidates", "accepted", "true_positive", "false_positive"):
-            out[k] += mine[k]
-    out["recall_at_1"] = queries_ok / queries if queries else None
-    out["queries_with_revisit"] = queries
-    out["coarse_err_median"] = _median_err(coarse)
-    out["icp_err_median"] = _median_err(refined)
-    out["per_robot"] = per_robot
+                B = np.array([T[:2, 3] for k, T in gt[peer].items() if k in det.peer_grids[peer]])
+                if len(own_xy) and len(B):
+                    revisits += int((np.linalg.norm(own_xy[:, None] - B[None], axis=2) < revisit_m).sum())
+        inter.append(_score(det, name, det.peers, gt, revisit_m, tp_trans_m, tp_yaw_deg))
+        intra.append(_score(det, name, [name], gt, revisit_m, tp_trans_m, tp_yaw_deg))
+        per_robot[name] = {k: inter[-1][k] for k in COUNTS}
+        per_robot[name]["intra"] = {k: intra[-1][k] for k in COUNTS}
+    out = {"gt_revisits": revisits, **_total(inter), "per_robot": per_robot, "intra": _total(intra)}
     timing = {}
     for key in ("descriptor", "query", "verify", "icp"):
         vals = [v for r in robots.values() if r.loops for v in r.loops.timing_ms.get(key, [])]

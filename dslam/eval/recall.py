@@ -59,29 +59,30 @@ def recall_offline(run: Run, revisit_m: float = 5.0, base: LoopParams = LoopPara
 def pcm_outlier_test(run: Run, params: PcmParams, ratio: float = 0.3, seed: int = 0, tp_trans_m: float = 1.5,
                      tp_yaw_deg: float = 3.0) -> dict:
     """Inject ``ratio`` x (true loops) random wrong loops into each robot pair's loops and re-run PCM
-    (with the run's PCM ``params``)."""
+    (with the run's PCM ``params``); the robots' own loops likewise, reported under ``intra``."""
     rng = np.random.default_rng(seed)
-    injected = outliers_kept = true_total = true_kept = 0
+    tally = {False: [0, 0, 0, 0], True: [0, 0, 0, 0]}  # intra -> injected, outliers kept, true, true kept
     for robot in run.robots.values():
         det = robot.loops
         if det is None:
             continue
         gt_own = gt_kf_poses(robot, run.truth[robot.name])
         for peer, pcm_loops in det.pcm_loops.items():
-            gt_peer = gt_kf_poses(run.robots[peer], run.truth[peer])
+            intra = peer == robot.name
+            gt_peer = gt_own if intra else gt_kf_poses(run.robots[peer], run.truth[peer])
+            peer_poses = det.own_poses if intra else det.peer_poses[peer]
             true = [loop for loop in pcm_loops
                     if all(e < b for e, b in zip(planar_error(loop.T_own_peer,
                                                               inv(gt_own[loop.i]) @ gt_peer[loop.j]),
                                                   (tp_trans_m, tp_yaw_deg)))]
             n_out = int(round(ratio * len(true)))
-            own_ids, peer_ids = list(det.own_poses), list(det.peer_poses[peer])
+            own_ids, peer_ids = list(det.own_poses), list(peer_poses)
             outliers = []
             for _ in range(n_out):
                 i, j = own_ids[rng.integers(len(own_ids))], peer_ids[rng.integers(len(peer_ids))]
                 wrong = to_xyyaw(inv(gt_own[i]) @ gt_peer[j]) + np.r_[
                     rng.uniform(3, 20, 2) * rng.choice([-1, 1], 2), rng.uniform(-np.pi, np.pi)]
-                outliers.append(LoopHypothesis(i, j, from_xyyaw(wrong), det.own_poses[i],
-                                               det.peer_poses[peer][j]))
+                outliers.append(LoopHypothesis(i, j, from_xyyaw(wrong), det.own_poses[i], peer_poses[j]))
             mixed = [(loop, True) for loop in true] + [(loop, False) for loop in outliers]
             order = rng.permutation(len(mixed))
             fresh = Pcm(params)
@@ -89,13 +90,17 @@ def pcm_outlier_test(run: Run, params: PcmParams, ratio: float = 0.3, seed: int 
                 fresh.add(mixed[k][0])
             kept = fresh.accepted_loops_ids()
             is_true = [mixed[k][1] for k in order]
-            injected += n_out
-            outliers_kept += sum(1 for v in kept if not is_true[v])
-            true_total += len(true)
-            true_kept += sum(1 for v in kept if is_true[v])
-    return {"ratio": ratio, "true_loops": true_total, "injected": injected,
-            "outliers_accepted": outliers_kept,
-            "true_kept_share": true_kept / true_total if true_total else None}
+            t = tally[intra]
+            t[0] += n_out
+            t[1] += sum(1 for v in kept if not is_true[v])
+            t[2] += len(true)
+            t[3] += sum(1 for v in kept if is_true[v])
+
+    def report(t):
+        return {"ratio": ratio, "true_loops": t[2], "injected": t[0], "outliers_accepted": t[1],
+                "true_kept_share": t[3] / t[2] if t[2] else None}
+
+    return {**report(tally[False]), "intra": report(tally[True])}
 
 
 def pr_data(run: Run, revisit_m: float = 5.0, base: LoopParams = LoopParams()) -> dict:

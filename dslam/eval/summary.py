@@ -50,13 +50,16 @@ def robots_table(summary: dict) -> str:
     return "\n".join(rows)
 
 
+INTRA = ("candidates", "accepted", "false_positive")
+
+
 def team_table(summary: dict) -> str:
     """Markdown table: loops, back end, bytes and compute per robot, against odometry and real time."""
     loops = summary.get("loops", {})
     steps = summary.get("timing", {}).get("backend_step_ms", {})
-    head = ("| robot | loops found | accepted | false | back end | step mean [ms] | step p99 [ms] "
-            "| bytes sent | compute [s] | x odometry | x real time |")
-    rows = [head, "|" + "---|" * 11]
+    head = ("| robot | loops found | accepted | false | own loops found / accepted / false | back end "
+            "| step mean [ms] | step p99 [ms] | bytes sent | compute [s] | x odometry | x real time |")
+    rows = [head, "|" + "---|" * 12]
     by_robot = summary.get("bandwidth", {}).get("by_robot", {})
     for name, r in summary["robots"].items():
         t, lp, st = r.get("timing", {}), loops.get("per_robot", {}).get(name, {}), steps.get(name, {})
@@ -64,14 +67,17 @@ def team_table(summary: dict) -> str:
         rows.append(
             f"| {name} | {fmt(lp.get('candidates'))} | "
             f"{fmt(lp.get('accepted'))} | {fmt(lp.get('false_positive'))} | "
-            f"{steps.get('kind', 'n/a')} | "
+            f"{' / '.join(fmt(lp.get('intra', {}).get(k)) for k in INTRA)} | {steps.get('kind', 'n/a')} | "
             f"{fmt(st.get('mean'), 2)} | {fmt(st.get('p99'), 2)} | {fmt(sent)} | "
             f"{fmt(t.get('compute_s'), 1)} | "
             f"{fmt(t.get('vs_odometry'), 2)} | {fmt(t.get('real_time_factor'), 2)} |"
         )
     wall = summary.get("timing", {}).get("team_s")
     rows.append(f"\nLoops over the team: {fmt(loops.get('candidates'))} found, "
-                f"{fmt(loops.get('accepted'))} accepted, {fmt(loops.get('false_positive'))} false. "
+                f"{fmt(loops.get('accepted'))} accepted, {fmt(loops.get('false_positive'))} false; "
+                f"own loops {fmt(loops.get('intra', {}).get('candidates'))} found, "
+                f"{fmt(loops.get('intra', {}).get('accepted'))} accepted, "
+                f"{fmt(loops.get('intra', {}).get('false_positive'))} false. "
                 f"Wall time of the robots: {fmt(wall, 1)} s "
                 "(all robots in one process, scan simulation included; compute excludes it). "
                 "'x odometry' is compute over KISS-ICP's own "

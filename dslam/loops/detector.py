@@ -1,10 +1,17 @@
-"""Inter-robot loop detection on one robot: place recognition -> coarse pose -> ICP -> PCM.
+"""Loop detection on one robot, between robots and along its own path: place recognition -> coarse pose ->
+ICP -> PCM.
 
 The robot adds its own keyframe grids and the grids it receives from each peer. Every new grid is queried
 against the other side's database (own new keyframe against each peer, a peer's new submap against our
 keyframes); the best match above ``min_score`` becomes a candidate, whose coarse (x, y, yaw) from the
 descriptor is refined by ICP on the two grids, and a refined candidate that fits joins that peer's PCM
 set. ``T_own_peer`` is the pose of the peer keyframe in the own keyframe's frame.
+
+Intra-robot loops (``intra``) run the same chain on the robot's own keyframes: a new keyframe is queried
+against its older ones, skipping those less than ``intra.min_travel_m`` back along its path. Such a loop
+is kept under the robot's own name (``peer`` is the robot itself, ``own_kf`` the older keyframe and
+``peer_kf`` the new one), must agree with the odometry between its keyframes within the drift PCM allows
+over the path between them, and joins the robot's own PCM set.
 """
 
 from __future__ import annotations
@@ -39,9 +46,19 @@ class PlaceDescriptor(str, Enum):
 DEFAULT_MIN_SCORE = {PlaceDescriptor.RING: 0.85, PlaceDescriptor.SCAN_CONTEXT: 0.45}
 
 
+class IntraParams(BaseModel):
+    """Loops along the robot's own path."""
+
+    model_config = ConfigDict(extra="forbid")
+    enabled: bool = True
+    min_travel_m: float = Field(50.0, gt=0, description="a keyframe is a candidate once the robot has "
+                                "travelled this far since it (m)")
+
+
 class LoopParams(BaseModel):
     model_config = ConfigDict(extra="forbid")
     enabled: bool = True
+    intra: IntraParams = IntraParams()
     descriptor: PlaceDescriptor = PlaceDescriptor.RING
     min_score: float | None = Field(None, description="default: 0.85 for RING, 0.45 for Scan Context")
     top_k: int = Field(20, ge=1, description="best spectral matches verified by alignment")
@@ -57,16 +74,18 @@ class LoopParams(BaseModel):
         return self.min_score if self.min_score is not None else DEFAULT_MIN_SCORE[self.descriptor]
 
 
-def best_match(recognizer, db: DescriptorDB, desc, params: LoopParams, timing: dict | None = None):
+def best_match(recognizer, db: DescriptorDB, desc, params: LoopParams, timing: dict | None = None,
+               exclude_recent: int = 0):
     """Best verified match of ``desc`` in ``db``: (match, pose of the query in the match's frame) or None.
 
     The top-k spectral matches above the score threshold are aligned (RING's translation step); those
     whose aligned images correlate by ``min_aligned`` are verified, and the nearest of them (smallest
     estimated offset) wins. RING's score is blind to translation, so keyframes along one street score
-    alike; the nearest one overlaps most and is the place itself.
+    alike; the nearest one overlaps most and is the place itself. ``exclude_recent``: the newest entries
+    of ``db`` that are not candidates.
     """
     t0 = time.perf_counter()
-    matches = db.query(desc, params.top_k)
+    matches = db.query(desc, params.top_k, exclude_recent)
     t1 = time.perf_counter()
     posed = []  # (offset, match, xyyaw) of every match above the threshold
     for m in matches:
@@ -117,6 +136,7 @@ class Query:
 @dataclass
 class LoopDetector:
     params: LoopParams = field(default_factory=LoopParams)
+    name: str = "self"  # the robot's own name: the key of its intra-robot loops
 
     def __post_init__(self):
         self.recognizer = make_recognizer(self.params.descriptor.value, self.params.ring,
@@ -125,6 +145,7 @@ class LoopDetector:
         self.own_grids: dict[int, HeightGrid] = {}
         self.own_poses: dict[int, np.ndarray] = {}
         self.own_targets: dict = {}
+        self.own_travel: dict[int, float] = {}  # path length at each own keyframe (m)
         self.peer_db: dict[str, DescriptorDB] = {}
         self.peer_grids: dict[str, dict[int, HeightGrid]] = defaultdict(dict)
         self.peer_poses: dict[str, dict[int, np.ndarray]] = defaultdict(dict)
@@ -146,15 +167,37 @@ class LoopDetector:
     def add_own(self, kf: int, grid: HeightGrid, T_odom: np.ndarray, cloud: np.ndarray | None = None) -> None:
         """Our new keyframe: its grid, odometry pose and (for ICP) its cloud in its own frame."""
         desc = self._describe(grid)
-        self.own_db.add(kf, desc)
         self.own_grids[kf], self.own_poses[kf] = grid, T_odom
+        last = self.own_db.keys[-1] if len(self.own_db) else None
+        self.own_travel[kf] = 0.0 if last is None else self.own_travel[last] + float(
+            np.linalg.norm(T_odom[:3, 3] - self.own_poses[last][:3, 3]))
         # the target's normals are estimated when a candidate first needs them: most keyframes never do
         self.own_targets[kf] = target_points(grid, cloud, self.params.icp).astype(np.float32)
+        if self.params.intra.enabled:
+            self._intra_query(kf, desc)
+        self.own_db.add(kf, desc)
         for peer, db in self.peer_db.items():
             found = self._query(db, desc)
             if found is not None:  # we are the query: the pose is T_peer_own
                 m, xyyaw = found
                 self._candidate(kf, peer, m.key, m.score, to_xyyaw(inv(from_xyyaw(xyyaw))))
+
+    def _intra_query(self, kf: int, desc) -> None:
+        """Our new keyframe ``kf`` against our keyframes at least ``min_travel_m`` back along the path."""
+        if self.name not in self.pcm:
+            self.pcm[self.name] = Pcm(self.params.pcm)
+        travel = np.array([self.own_travel[k] for k in self.own_db.keys])  # in the database's order
+        recent = int(np.count_nonzero(travel > self.own_travel[kf] - self.params.intra.min_travel_m))
+        eligible = len(self.own_db) - recent
+        if eligible <= 0:
+            return
+        found = best_match(self.recognizer, self.own_db, desc, self.params, self.timing_ms,
+                           exclude_recent=recent)
+        self.queries.append(Query(self.name, kf, None if found is None else found[0].key,
+                                  0.0 if found is None else found[0].score, eligible))
+        if found is not None:  # the query is the new keyframe: the pose is T_old_new
+            m, xyyaw = found
+            self._candidate(m.key, self.name, kf, m.score, xyyaw)
 
     def add_peer(self, peer: str, kf: int, grid: HeightGrid, T_odom_peer: np.ndarray) -> None:
         if peer not in self.peer_db:
@@ -174,21 +217,26 @@ class LoopDetector:
         if key in self._tried:
             return
         self._tried.add(key)
-        coarse = merge_pose(self.own_grids[own_kf], self.peer_grids[peer][peer_kf], np.asarray(coarse, float),
-                            self.params.grid_merge)
+        intra = peer == self.name
+        source = self.own_grids[peer_kf] if intra else self.peer_grids[peer][peer_kf]
+        T_odom_source = self.own_poses[peer_kf] if intra else self.peer_poses[peer][peer_kf]
+        coarse = merge_pose(self.own_grids[own_kf], source, np.asarray(coarse, float), self.params.grid_merge)
         c = Candidate(own_kf, peer, peer_kf, score, np.asarray(coarse, float))
         self.candidates.append(c)
         t0 = time.perf_counter()
         if isinstance(self.own_targets[own_kf], np.ndarray):
             self.own_targets[own_kf] = as_target(self.own_targets[own_kf])
-        r = refine(self.peer_grids[peer][peer_kf], self.own_targets[own_kf], c.coarse, self.params.icp)
+        r = refine(source, self.own_targets[own_kf], c.coarse, self.params.icp)
         self.timing_ms["icp"].append(1000 * (time.perf_counter() - t0))
         c.refined, c.fitness = r.xyyaw, r.fitness
         if not r.converged:
             return
+        loop = LoopHypothesis(own_kf, peer_kf, c.T_own_peer, self.own_poses[own_kf], T_odom_source)
+        travel = self.own_travel[peer_kf] - self.own_travel[own_kf] if intra else None
+        if intra and not self.pcm[peer].agrees_with_odometry(loop, travel):
+            return
         c.in_pcm = True
-        self.pcm[peer].add(LoopHypothesis(own_kf, peer_kf, c.T_own_peer, self.own_poses[own_kf],
-                                          self.peer_poses[peer][peer_kf]))
+        self.pcm[peer].add(loop)
 
     def accepted(self, peer: str) -> list[LoopHypothesis]:
         return self.pcm[peer].accepted_loops() if peer in self.pcm else []

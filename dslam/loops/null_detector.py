@@ -8,6 +8,7 @@ class NullLoopDetector:
     """No loop detection: grids are taken and forgotten, no loop is ever accepted."""
 
     pcm: dict = {}
+    name = ""
 
     def add_own(self, *a) -> None: ...
     def add_peer(self, *a) -> None: ...

@@ -1,4 +1,5 @@
-"""Pairwise consistency maximisation (Mangelson et al. 2018) for loops between two robots.
+"""Pairwise consistency maximisation (Mangelson et al. 2018) for loops between two robots, or along one
+robot's path (then both "robots" are the robot itself, and each loop must also agree with its odometry).
 
 Two loops a: T_Ai_Bj and b: T_Ak_Bl are consistent when the cycle they close with both robots'
 odometry is near the identity: E = inv(T_Ai_Ak T_Ak_Bl) T_Ai_Bj T_Bj_Bl, with its SE(2) error
@@ -67,6 +68,17 @@ class Pcm:
         var_t = 2 * p.loop_sigma_m**2 + (p.drift_per_m * dist) ** 2
         var_r = 2 * p.loop_sigma_rad**2 + (p.drift_rad_per_m * dist) ** 2
         return float(e[0] ** 2 / var_t + e[1] ** 2 / var_t + e[2] ** 2 / var_r)
+
+    def agrees_with_odometry(self, loop: LoopHypothesis, travel_m: float) -> bool:
+        """An intra-robot loop (both keyframes the robot's own, ``T_odom_peer`` the later one's odometry pose)
+        against the odometry between its keyframes, which may have drifted by ``drift_per_m`` and
+        ``drift_rad_per_m`` over the ``travel_m`` metres of path between them."""
+        e = to_xyyaw(inv(inv(loop.T_odom_own) @ loop.T_odom_peer) @ loop.T_own_peer)
+        e[2] = wrap(e[2])
+        p = self.params
+        var_t = p.loop_sigma_m**2 + (p.drift_per_m * travel_m) ** 2
+        var_r = p.loop_sigma_rad**2 + (p.drift_rad_per_m * travel_m) ** 2
+        return float(e[0] ** 2 / var_t + e[1] ** 2 / var_t + e[2] ** 2 / var_r) < self.threshold
 
     def add(self, loop: LoopHypothesis) -> bool:
         """Add a loop; returns whether it is in the accepted set afterwards."""

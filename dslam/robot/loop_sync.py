@@ -8,7 +8,8 @@ sections are ``loops`` and ``backend``: with either switched off, :class:`NullLo
 
 from __future__ import annotations
 
-LoopKey = tuple[str, int, int]  # (peer, own keyframe i, peer keyframe j)
+LoopKey = tuple[str, int, int]  # (peer, own keyframe i, peer keyframe j); peer is the robot itself for its
+# own loops (the detector's ``name``), i then the older keyframe and j the newer
 
 
 class LoopSync:
@@ -25,11 +26,18 @@ class LoopSync:
         for key in sorted(self.fed - accepted.keys()):
             self.fed.discard(key)
             self.removed += self.backend.remove_loop(key)
+        own = self.loops.name
         for key, loop in accepted.items():
-            if key not in self.fed and loop.i in self.backend.estimate:
-                self.fed.add(key)
-                self.backend.add_loop(key[0], loop.i, loop.T_odom_peer, loop.T_own_peer,
-                                      j=loop.j, loop_id=key)
+            if key in self.fed or loop.i not in self.backend.estimate:
+                continue
+            if key[0] == own:  # along the own path: both keyframes are ours
+                if loop.j not in self.backend.estimate:
+                    continue
+                self.backend.add_own_loop(loop.i, loop.j, loop.T_own_peer, loop_id=key)
+            else:
+                self.backend.add_loop(key[0], loop.i, loop.T_odom_peer, loop.T_own_peer, j=loop.j,
+                                      loop_id=key)
+            self.fed.add(key)
 
     def counts(self) -> dict:
         return {"loops_in_backend": len(self.fed),

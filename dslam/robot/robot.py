@@ -41,7 +41,7 @@ class Robot:
         self.name, self.cfg = name, cfg
         self.clock = StageClock()
         self.front = FrontEnd(cfg.odometry, cfg.keyframes, cfg.grid, name)
-        self.loops = LoopDetector(cfg.loops) if cfg.loops.enabled else NullLoopDetector()
+        self.loops = LoopDetector(cfg.loops, name) if cfg.loops.enabled else NullLoopDetector()
         self.backend = make_backend(cfg.backend)
         self.sync = make_loop_sync(cfg.loops.enabled, cfg.backend.enabled, self.loops, self.backend)
         self.reference = cfg.backend.reference or cfg.robots[0].name
