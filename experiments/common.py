@@ -18,7 +18,8 @@ RUNS = ROOT / "results" / "experiments"
 # Runs cached under another epoch are run again. The cache takes an option added since a run, at its
 # default, for one that changes nothing; bump the epoch when a new default does change results.
 # 2: the motion filter's occupancy rule (mapping.motion_filter.occupied_weight, issue 15).
-CACHE_EPOCH = 2
+# 3: intra-robot loops (loops.intra, issue 16).
+CACHE_EPOCH = 3
 
 
 @dataclass

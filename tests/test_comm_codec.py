@@ -152,3 +152,33 @@ def test_fuzz_mutations_never_crash(pos, value, resign):
         decode(data)  # a mutation may still decode (e.g. a changed height); it must not raise anything else
     except DecodeError:
         pass
+
+
+def test_the_shared_frame_travels_in_the_header_and_version_1_messages_are_still_read():
+    from dslam.comm.messages import SharedFrame
+
+    T = make_T(rot_z(-1.2), np.array([120.5, -33.25, 1.5]))
+    h = _header()
+    h.frame = SharedFrame("r0", T, 2)
+    back = decode(encode(Submap25D(h, 1.0, *_grid(20)))).header.frame
+    assert back.reference == "r0" and back.hops == 2 and np.array_equal(back.T_reference_odom, T)
+    assert decode(encode(Submap25D(_header(), 1.0, *_grid(20)))).header.frame is None
+    v1 = bytearray(encode(Submap25D(_header(), 1.0, *_grid(20))))
+    v1[4] = 1  # what a robot of the first wire format sends
+    assert decode(_resign(bytes(v1))).header.frame is None
+    v1 = bytearray(encode(Submap25D(h, 1.0, *_grid(20))))
+    v1[4] = 1
+    with pytest.raises(MalformedMessage, match="version 1"):
+        decode(_resign(bytes(v1)))
+
+
+def test_a_shared_frame_that_is_not_a_rigid_transform_is_refused():
+    from dslam.comm.messages import SharedFrame
+
+    for bad, why in ((np.diag([2.0, 1.0, 1.0, 1.0]), "rotation"), (np.diag([-1.0, -1.0, -1.0, 1.0]), "rotation"),
+                     (make_T(np.eye(3), np.array([np.inf, 0, 0])), "finite"),
+                     (make_T(np.eye(3), np.array([1e9, 0, 0])), "far")):
+        h = _header()
+        h.frame = SharedFrame("r0", bad, 1)
+        with pytest.raises(MalformedMessage, match=why):
+            decode(encode(Submap25D(h, 1.0, *_grid(10))))

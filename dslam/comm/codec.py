@@ -4,8 +4,11 @@ Layout (little endian)::
 
     magic "DSLM" | version u8 | kind u8 | flags u8 | reserved u8 | body_len u32
     body: robot_len u8, robot utf-8 | keyframe_id u32 | stamp f64 | pose 3x4 f64 | covariance 21 f32
-          (upper triangle) | [gnss: lat f64, lon f64, alt f64, sigma_h f32, sigma_v f32] | kind payload
+          (upper triangle) | [gnss: lat f64, lon f64, alt f64, sigma_h f32, sigma_v f32]
+          | [frame: reference_len u8, reference utf-8, hops u8, T_reference_odom 3x4 f64] | kind payload
     crc32 u32 over everything before it
+
+Version 2 added the optional shared frame (flag 0x02); version 1 messages (no frame) are still read.
 
 Kind payloads: 2.5D ``nx u16, ny u16, cell f32, zstd(heights u16 cm, 0xFFFF unknown | free bitmask)``;
 2D ``nx u16, ny u16, cell f32, zstd(occupancy i8)``; 3D ``n u32, zstd(xyz i16 cm)``. Heights are
@@ -24,13 +27,16 @@ import zlib
 import numpy as np
 import zstandard
 
-from dslam.comm.messages import Cloud3D, Header, Message, MsgKind, Submap2D, Submap25D
+from dslam.comm.messages import Cloud3D, Header, Message, MsgKind, SharedFrame, Submap2D, Submap25D
 from dslam.core.errors import DslamError
 from dslam.core.gnss import GnssFix, plausible
 
 MAGIC = b"DSLM"
-VERSION = 1
+VERSION = 2
+READABLE_VERSIONS = (1, 2)
 FLAG_GNSS = 0x01
+FLAG_FRAME = 0x02  # version 2 on
+MAX_FRAME_OFFSET_M = 1e7
 MAX_MESSAGE_BYTES = 4 << 20
 MAX_GRID_SIDE = 1024
 MAX_POINTS = 400_000
@@ -65,16 +71,26 @@ class MalformedMessage(DecodeError):
 
 
 # -- encoding ------------------------------------------------------------------------------------------
-def _header_bytes(h: Header) -> bytes:
-    name = h.robot.encode("utf-8")
-    if not 0 < len(name) < 256:
+def _name_bytes(name: str) -> bytes:
+    b = name.encode("utf-8")
+    if not 0 < len(b) < 256:
         raise ValueError("robot name must be 1 to 255 bytes")
+    return struct.pack("<B", len(b)) + b
+
+
+def _header_bytes(h: Header) -> bytes:
     cov = np.asarray(h.covariance, np.float32)[np.triu_indices(6)]
-    out = struct.pack("<B", len(name)) + name + struct.pack("<Id", h.keyframe_id, h.stamp)
+    out = _name_bytes(h.robot) + struct.pack("<Id", h.keyframe_id, h.stamp)
     out += np.asarray(h.T_odom_lidar, "<f8")[:3, :4].tobytes() + cov.astype("<f4").tobytes()
     if h.gnss is not None:
         g = h.gnss
         out += struct.pack("<dddff", g.lat_deg, g.lon_deg, g.alt_m, g.sigma_h_m, g.sigma_v_m)
+    if h.frame is not None:
+        f = h.frame
+        if not 0 <= f.hops < 256:
+            raise ValueError(f"hops {f.hops} out of 0-255")
+        out += _name_bytes(f.reference) + struct.pack("<B", f.hops)
+        out += np.asarray(f.T_reference_odom, "<f8")[:3, :4].tobytes()
     return out
 
 
@@ -96,7 +112,8 @@ def _payload(msg: Message) -> bytes:
 
 
 def encode(msg: Message) -> bytes:
-    flags = FLAG_GNSS if msg.header.gnss is not None else 0
+    h = msg.header
+    flags = (FLAG_GNSS if h.gnss is not None else 0) | (FLAG_FRAME if h.frame is not None else 0)
     body = _header_bytes(msg.header) + _payload(msg)
     head = _FIXED.pack(MAGIC, VERSION, int(msg.kind), flags, 0, len(body))
     data = head + body
@@ -155,28 +172,51 @@ def _grid_dims(r: _Reader) -> tuple[int, int, float]:
     return nx, ny, float(cell)
 
 
-def _read_header(r: _Reader, flags: int) -> Header:
+def _read_name(r: _Reader, what: str) -> str:
     (n,) = r.unpack("<B")
     try:
-        robot = r.take(n).decode("utf-8")
+        name = r.take(n).decode("utf-8")
     except UnicodeDecodeError:
-        raise MalformedMessage("robot name is not UTF-8") from None
-    if not robot:
-        raise MalformedMessage("empty robot name")
+        raise MalformedMessage(f"{what} name is not UTF-8") from None
+    if not name:
+        raise MalformedMessage(f"empty {what} name")
+    return name
+
+
+def _pose(rows: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :4] = rows
+    return T
+
+
+def _read_frame(r: _Reader) -> SharedFrame:
+    reference = _read_name(r, "reference robot")
+    (hops,) = r.unpack("<B")
+    T = _pose(np.frombuffer(r.take(96), "<f8").reshape(3, 4))
+    R = T[:3, :3]
+    if not np.all(np.isfinite(T)) or np.abs(T[:3, 3]).max() > MAX_FRAME_OFFSET_M:
+        raise MalformedMessage("shared frame is not finite or lies absurdly far")
+    if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
+        raise MalformedMessage("shared frame's rotation is not a rotation")
+    return SharedFrame(reference, T, int(hops))
+
+
+def _read_header(r: _Reader, flags: int) -> Header:
+    robot = _read_name(r, "robot")
     kf, stamp = r.unpack("<Id")
     pose = np.frombuffer(r.take(96), "<f8").reshape(3, 4)
     cov_u = np.frombuffer(r.take(84), "<f4").astype(float)
     if not (np.all(np.isfinite(pose)) and np.all(np.isfinite(cov_u)) and np.isfinite(stamp)):
         raise MalformedMessage("pose, covariance or stamp is not finite")
-    T = np.eye(4)
-    T[:3, :4] = pose
+    T = _pose(pose)
     cov = np.zeros((6, 6))
     cov[np.triu_indices(6)] = cov_u
     cov = cov + np.triu(cov, 1).T
     gnss = GnssFix(*r.unpack("<dddff")) if flags & FLAG_GNSS else None
     if gnss is not None and (why := plausible(gnss)) is not None:
         raise MalformedMessage(why)
-    return Header(robot, int(kf), float(stamp), T, cov, gnss)
+    frame = _read_frame(r) if flags & FLAG_FRAME else None
+    return Header(robot, int(kf), float(stamp), T, cov, gnss, frame)
 
 
 def decode(data: bytes) -> Message:
@@ -191,8 +231,11 @@ def decode(data: bytes) -> Message:
     magic, version, kind, flags, _, body_len = _FIXED.unpack_from(data)
     if magic != MAGIC:
         raise MalformedMessage("not a dslam message (bad magic)")
-    if version != VERSION:
-        raise UnsupportedVersion(f"wire format version {version}, this build reads version {VERSION}")
+    if version not in READABLE_VERSIONS:
+        raise UnsupportedVersion(f"wire format version {version}, this build reads versions "
+                                 f"{', '.join(map(str, READABLE_VERSIONS))}")
+    if version < 2 and flags & FLAG_FRAME:
+        raise MalformedMessage("a version 1 message cannot carry a shared frame")
     if _FIXED.size + body_len + _CRC.size != len(data):
         raise TruncatedMessage(f"header declares {body_len} body bytes, "
                                f"message carries {len(data) - _FIXED.size - _CRC.size}")

@@ -37,6 +37,17 @@ class Variant(str, Enum):
 
 
 @dataclass
+class SharedFrame:
+    """Where the sender stands in the team's shared frame: ``T_reference_odom`` (4x4, m) is the sender's
+    odometry frame in the odometry frame of robot ``reference``, reached over ``hops`` links of robots that
+    met (0: the sender is the reference; 1: it closed loops with it; 2: with a robot that did; ...)."""
+
+    reference: str
+    T_reference_odom: np.ndarray
+    hops: int
+
+
+@dataclass
 class Header:
     robot: str
     keyframe_id: int
@@ -44,6 +55,7 @@ class Header:
     T_odom_lidar: np.ndarray  # 4x4, pose of the last scan of the submap
     covariance: np.ndarray = field(default_factory=lambda: np.eye(6) * 1e-4)
     gnss: GnssFix | None = None
+    frame: SharedFrame | None = None  # once the sender has joined the shared frame
 
 
 @dataclass

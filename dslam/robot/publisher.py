@@ -9,7 +9,15 @@ import numpy as np
 
 from dslam.comm.bus import Bus
 from dslam.comm.codec import encode
-from dslam.comm.messages import TOPIC, Cloud3D, Header, Submap2D, Submap25D, occupancy_from_heights
+from dslam.comm.messages import (
+    TOPIC,
+    Cloud3D,
+    Header,
+    SharedFrame,
+    Submap2D,
+    Submap25D,
+    occupancy_from_heights,
+)
 from dslam.frontend.keyframes import Keyframe
 from dslam.grids.heightgrid import HeightGrid
 
@@ -32,9 +40,10 @@ class Publisher:
         self.submap_bytes: dict[str, list[int]] = defaultdict(list)
         self.muted = False  # while a checkpoint is replayed: nothing is published
 
-    def header(self, kf: Keyframe, T_odom_lidar: np.ndarray) -> Header:
-        """The header of keyframe ``kf``'s submap, sent with pose ``T_odom_lidar``."""
-        return Header(self.name, kf.id, kf.t, T_odom_lidar, self.covariance, kf.gnss)
+    def header(self, kf: Keyframe, T_odom_lidar: np.ndarray, frame: SharedFrame | None = None) -> Header:
+        """The header of keyframe ``kf``'s submap, sent with pose ``T_odom_lidar`` and, once the robot has
+        joined it, its place in the shared frame."""
+        return Header(self.name, kf.id, kf.t, T_odom_lidar, self.covariance, kf.gnss, frame)
 
     def publish(self, msgs: dict[str, object], t: float) -> None:
         """Encode ``msgs`` (:func:`submap_messages`), size every variant, send those in ``comm.send``."""

@@ -32,6 +32,7 @@ from dslam.robot.inbox import PeerInbox
 from dslam.robot.journal import NullJournal
 from dslam.robot.loop_sync import make_loop_sync
 from dslam.robot.publisher import Publisher, submap_messages
+from dslam.robot.shared_frame import FrameChain
 
 log = logging.getLogger(__name__)
 
@@ -45,6 +46,7 @@ class Robot:
         self.backend = make_backend(cfg.backend)
         self.sync = make_loop_sync(cfg.loops.enabled, cfg.backend.enabled, self.loops, self.backend)
         self.reference = cfg.backend.reference or cfg.robots[0].name
+        self.frames = FrameChain(name, self.reference)
         self.map = make_map(name, cfg.mapping)
         self.publisher = Publisher(name, cfg.comm, bus)
         self.inbox = PeerInbox(name, cfg.comm.send, bus, self._on_peer_message, NullJournal())
@@ -95,7 +97,7 @@ class Robot:
             self.joined_at_s = kf.t
         with self.clock.stage(Stage.MAPPING):
             self.map.follow(self.T_reference_own(), *self._estimate())  # the map follows the back end
-        header = self.publisher.header(kf, self._sent_pose(kf))
+        header = self.publisher.header(kf, self._sent_pose(kf), self.shared_frame())
         msgs = submap_messages(header, self.keyframes, grid)
         with self.clock.stage(Stage.ENCODE):
             self.publisher.publish(msgs, kf.t)
@@ -110,6 +112,7 @@ class Robot:
         self.inbox.on_payload(sender, payload, t)
 
     def _on_peer_message(self, sender: str, msg: Message, t: float) -> None:
+        self.frames.on_peer_frame(sender, msg.header.frame)
         if (fix := self._gnss(msg.header.gnss)) is not None:
             with self.clock.stage(Stage.BACKEND):
                 self.backend.add_peer_gnss(sender, msg.header.T_odom_lidar, fix)
@@ -168,11 +171,14 @@ class Robot:
                         np.array([est[k.id] for k in kfs]))
 
     def T_reference_own(self) -> np.ndarray | None:
-        """Pose of this robot's odometry frame in the reference robot's, or None before a loop with it."""
-        if self.name == self.reference:
-            return np.eye(4)
-        T = self.backend.frame_transform(self.reference)
-        return None if T is None else np.linalg.inv(T)
+        """Pose of this robot's odometry frame in the reference robot's, or None before a chain of robots
+        that met reaches it (:mod:`dslam.robot.shared_frame`)."""
+        f = self.shared_frame()
+        return None if f is None else f.T_reference_odom
+
+    def shared_frame(self):
+        """This robot's :class:`dslam.comm.messages.SharedFrame` now (None before it has joined)."""
+        return self.frames.resolve(self.backend.frame_transform)
 
     def result(self, extra: dict | None = None):
         """What the robot computed, as a :class:`dslam.results.RobotResult`."""
