@@ -8,7 +8,14 @@ import numpy as np
 import pytest
 
 from dslam.backend import events
-from dslam.backend.events import BackendEvent, KeyframeAdded, LoopAdded, LoopRemoved, PeerGnssAdded
+from dslam.backend.events import (
+    BackendEvent,
+    KeyframeAdded,
+    LoopAdded,
+    LoopRemoved,
+    OwnLoopAdded,
+    PeerGnssAdded,
+)
 from dslam.backend.global_graph import GlobalGraph, GlobalParams
 from dslam.backend.graph import PoseGraphBackend
 from dslam.backend.replay import replay
@@ -18,8 +25,8 @@ from dslam.core.gnss import GnssObs
 from tests.helpers import two_robot_graph
 
 # the back-end call that records each event (and that replay makes of it)
-CALLS = {KeyframeAdded: "add_keyframe", LoopAdded: "add_loop", PeerGnssAdded: "add_peer_gnss",
-         LoopRemoved: "remove_loop"}
+CALLS = {KeyframeAdded: "add_keyframe", LoopAdded: "add_loop", OwnLoopAdded: "add_own_loop",
+         PeerGnssAdded: "add_peer_gnss", LoopRemoved: "remove_loop"}
 EVENT_TYPES = typing.get_args(BackendEvent)
 
 
@@ -69,13 +76,15 @@ def test_a_back_end_records_every_kind_and_a_replay_records_the_same():
     def fix(T):
         return GnssObs((T_enu_own @ T)[:3, 3] + rng.normal(0, sigma), sigma)
 
-    sw = SlidingWindow(SlidingWindowParams(window_keyframes=8))
+    sw = SlidingWindow(SlidingWindowParams(window_keyframes=8, global_pass=False))
     for k, T in enumerate(own):
         j = len(own) - 1 - k
         sw.add_keyframe(k, T, fix(T) if k % 2 else None)
         sw.add_peer_gnss("r1", peer_odom[j], fix(peer_world[j]))
         if k in (3, 9):
             sw.add_loop("r1", k, peer_odom[j], inv(T) @ peer_world[j], j=j, loop_id=("r1", k, j))
+        if k == 12:
+            sw.add_own_loop(2, 12, inv(own[2]) @ T, loop_id=("r0", 2, 12))
     assert sw.remove_loop(("r1", 9, 6)) and not sw.remove_loop(("r1", 3, 12))  # the second left the window
     assert {type(e) for e in sw.inputs} == set(EVENT_TYPES)
     again = replay(sw.inputs, GlobalGraph(GlobalParams()))

@@ -135,7 +135,8 @@ def test_own_loops_move_the_sliding_window_and_replay_into_the_global_graph():
 
     truth = circle_keyframes(90)
     odo = drifting(truth, 0.003)
-    sw = _own_loops(SlidingWindow(SlidingWindowParams(window_keyframes=10, odom_sigmas=ODOM)), truth, odo)
+    params = SlidingWindowParams(window_keyframes=10, odom_sigmas=ODOM, global_pass=False)
+    sw = _own_loops(SlidingWindow(params), truth, odo)
     last = np.linalg.norm(sw.trajectory()[89][:3, 3] - truth[89][:3, 3])
     assert last < 0.4 * np.linalg.norm(odo[89][:3, 3] - truth[89][:3, 3])  # the window follows its loops
     assert sw.remove_loop(("r0", 89 - 63, 89))  # the newest loop is still in the window

@@ -51,3 +51,32 @@ def test_loops_correct_drift_inside_the_window():
     assert odom_err > 4.0 and sw_err < 0.6 * odom_err
     frames_err = inv(T_frames) @ sw.frame_transform("r1")
     assert np.linalg.norm(frames_err[:2, 3]) < 0.3
+
+
+def test_the_global_pass_corrects_the_past_as_the_global_graph_does():
+    from dslam.backend import GlobalGraph, GlobalParams
+    from dslam.core.geometry import inv
+    from tests.helpers import circle_keyframes, drifting
+
+    odom = [0.003] * 3 + [0.02] * 3
+    truth = circle_keyframes(90)  # 63 keyframes a lap
+    odo = drifting(truth, 0.003)
+
+    def run(backend):
+        for k, T in enumerate(odo):
+            backend.add_keyframe(k, T)
+            if k >= 70:
+                backend.add_own_loop(k - 63, k, inv(truth[k - 63]) @ truth[k], loop_id=("r0", k - 63, k))
+        backend.finish()
+        est = backend.trajectory()
+        return np.array([np.linalg.norm(est[k][:3, 3] - truth[k][:3, 3]) for k in range(90)])
+
+    window = SlidingWindow(SlidingWindowParams(odom_sigmas=odom, global_pass=False))
+    passes = SlidingWindow(SlidingWindowParams(odom_sigmas=odom, global_pass_every=5))
+    alone, with_pass = run(window), run(passes)
+    glob = run(GlobalGraph(GlobalParams(odom_sigmas=odom)))
+    assert alone[:80].max() > 5.0  # the window alone leaves the lap's drift in the past
+    assert with_pass.max() < 1.1 * glob.max() and with_pass.max() < 0.5 * alone.max()
+    # loops from keyframe 70 on: a pass at 70, then at most one per 5 keyframes, and the last at the end
+    assert passes.pass_.passes == 5 and window.pass_ is None
+    assert len(passes.step_ms) == len(window.step_ms) + passes.pass_.passes

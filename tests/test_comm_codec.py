@@ -175,7 +175,8 @@ def test_the_shared_frame_travels_in_the_header_and_version_1_messages_are_still
 def test_a_shared_frame_that_is_not_a_rigid_transform_is_refused():
     from dslam.comm.messages import SharedFrame
 
-    for bad, why in ((np.diag([2.0, 1.0, 1.0, 1.0]), "rotation"), (np.diag([-1.0, -1.0, -1.0, 1.0]), "rotation"),
+    for bad, why in ((np.diag([2.0, 1.0, 1.0, 1.0]), "rotation"),
+                     (np.diag([-1.0, -1.0, -1.0, 1.0]), "rotation"),
                      (make_T(np.eye(3), np.array([np.inf, 0, 0])), "finite"),
                      (make_T(np.eye(3), np.array([1e9, 0, 0])), "far")):
         h = _header()

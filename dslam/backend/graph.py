@@ -203,6 +203,9 @@ class PoseGraphBackend(ABC):
     def _removable(self, idx: list[int]) -> bool:
         return True
 
+    def finish(self) -> None:  # noqa: B027 (most back ends defer nothing)
+        """The robot's data has ended (a back end that defers work does it now)."""
+
     # -- outputs -------------------------------------------------------------------------------------
     def frame_transform(self, peer: str) -> np.ndarray | None:
         """``T_own_peer`` frames: the peer's odometry frame in ours, or None before any loop with it."""

@@ -10,14 +10,21 @@ Timestamps are keyframe indices, so a lag of N - 1 keeps the last N keyframes. O
 
 The marginal factor that iSAM2 leaves on the window's oldest keyframe when older ones are marginalised is
 the prior that keeps the window from jumping at its junction with the fixed past (E_f).
+
+With ``global_pass`` (default), a loop that reaches a keyframe outside the window also triggers a solve
+of the whole graph (:mod:`dslam.backend.global_pass`), whose estimate the keyframes outside the window
+take; the window itself stays the online estimate. Without it, this is the paper's window alone.
 """
 
 from __future__ import annotations
+
+import time
 
 import gtsam
 from gtsam.symbol_shorthand import R, X
 from pydantic import Field
 
+from dslam.backend.global_pass import GlobalPass
 from dslam.backend.graph import PoseGraphBackend
 from dslam.backend.params import GraphParams, Sigmas, _six, diagonal, isam2_params
 
@@ -28,6 +35,9 @@ class SlidingWindowParams(GraphParams):
     # A peer's fixes tie t_p and e, which never leave the window, so they are not marginalised: past 20
     # (about 80 m of the peer's path) the older ones are folded into one linear factor.
     gnss_peer_fixes_kept: int = Field(20, ge=0)
+    global_pass: bool = Field(True, description="solve the whole graph when a loop reaches a keyframe "
+                              "that left the window; the keyframes outside it take that estimate")
+    global_pass_every: int = Field(5, ge=1, description="at most one pass per this many keyframes")
 
 
 class SlidingWindow(PoseGraphBackend):
@@ -36,9 +46,44 @@ class SlidingWindow(PoseGraphBackend):
         self.REENTRY = diagonal(self.params.reentry_sigmas)
         lag = float(self.params.window_keyframes - 1)
         self.smoother = gtsam.IncrementalFixedLagSmoother(lag, isam2_params(self.params))
+        p = self.params
+        self.pass_ = GlobalPass(p, p.global_pass_every) if p.global_pass else None
 
     def in_window(self, k: int) -> bool:
         return self.latest - k < self.params.window_keyframes - 1 and k in self.odom
+
+    # -- the global pass -----------------------------------------------------------------------------
+    def add_keyframe(self, k, T_odom_kf, gnss=None) -> None:
+        super().add_keyframe(k, T_odom_kf, gnss)
+        self._maybe_pass()
+
+    def add_loop(self, peer, i, T_odom_peer_j, T_own_peer, j=None, loop_id=None) -> None:
+        outside = not self.in_window(i)
+        super().add_loop(peer, i, T_odom_peer_j, T_own_peer, j, loop_id)
+        self._reached_outside(outside)
+
+    def add_own_loop(self, i, j, T_i_j, loop_id=None) -> None:
+        outside = not (self.in_window(i) and self.in_window(j))
+        super().add_own_loop(i, j, T_i_j, loop_id)
+        self._reached_outside(outside)
+
+    def finish(self) -> None:
+        self._maybe_pass(final=True)
+
+    def _reached_outside(self, outside: bool) -> None:
+        if outside and self.pass_ is not None:
+            self.pass_.due = True
+            self._maybe_pass()
+
+    def _maybe_pass(self, final: bool = False) -> None:
+        if self.pass_ is None or not self.pass_.ready(self.latest, final):
+            return
+        t0 = time.perf_counter()
+        for k, T in self.pass_.run(self.inputs, self.latest).items():
+            if not self.in_window(k):
+                self.estimate[k] = T
+        self.step_ms.append(1000 * (time.perf_counter() - t0))  # a pass is a step, timed like one
+        self.step_keyframes.append(len(self.odom))
 
     def _own_key(self, i, graph, values, stamps) -> int:
         if self.in_window(i):

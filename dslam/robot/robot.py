@@ -142,6 +142,8 @@ class Robot:
     def finish(self) -> None:
         """End of the robot's data: decide what waits for later scans and place the map with the final
         estimate."""
+        with self.clock.stage(Stage.BACKEND):
+            self.backend.finish()
         with self.clock.stage(Stage.MAPPING):
             self.map.finish()
             self.refresh_map()
