@@ -35,6 +35,7 @@ EXPERIMENTS = [  # (results file, what it reproduces, command)
     ("presets.md", "the demo under realism: ideal and kitti, side by side", ["experiments/presets.py"]),
     ("dynamic_removal.md", "which points dynamic point removal takes, against the simulator's truth",
      ["experiments/dynamic_removal.py"]),
+    ("scaling.md", "teams of 1, 2, 4 and 8 robots on one procedural city", ["experiments/scaling.py"]),
 ]
 
 
