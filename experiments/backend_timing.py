@@ -3,10 +3,11 @@ window and the global baselines, on one run's real inputs; plus each back end's 
 
     python experiments/backend_timing.py --config configs/kitti08_2robots.yaml
 
-The robots run once (sliding window); every robot's back-end inputs (keyframes, PCM-accepted loops,
-removals) are then replayed, in order, into a fresh sliding window, a global iSAM2 and a global batch
-Levenberg-Marquardt, so all three solve exactly the same problem step for step. Writes
-``backend_timing.md`` and ``backend_timing.png`` into ``--out``.
+The robots run once (sliding window; ``--run`` takes a finished run instead); every robot's back-end
+inputs (keyframes, PCM-accepted loops with peers and its own, removals) are then replayed, in order, into
+a fresh sliding window alone (the paper's), the sliding window with its global pass (dslam's default), a
+global iSAM2 and a global batch Levenberg-Marquardt, so all solve exactly the same problem step for
+step. Writes ``backend_timing.md`` and ``backend_timing.png`` into ``--out``.
 """
 
 from __future__ import annotations
@@ -32,8 +33,11 @@ from dslam.results import read_run  # noqa: E402
 
 def back_ends(cfg):
     b = cfg.backend
+    sw = b.sliding_window
     return {
-        "sliding window (iSAM2, 10 kf)": lambda: SlidingWindow(b.sliding_window),
+        "sliding window alone (iSAM2, 10 kf)":
+            lambda: SlidingWindow(sw.model_copy(update={"global_pass": False})),
+        "sliding window + global pass": lambda: SlidingWindow(sw.model_copy(update={"global_pass": True})),
         "global iSAM2": lambda: GlobalGraph(b.global_graph.model_copy(update={"solver": Solver.ISAM2})),
         "global LM (batch)": lambda: GlobalGraph(b.global_graph.model_copy(update={"solver": Solver.LM})),
     }
@@ -43,6 +47,7 @@ def replayed(r, backend, reference: str):
     """Robot result ``r`` as if its run had used ``backend``: its recorded back-end inputs replayed into
     it."""
     replay(r.backend.events, backend)
+    backend.finish()
     est = backend.trajectory()
     kf = r.keyframes
     corrected = reanchor(r.odometry, kf.frame_index, kf.T_odom_lidar, np.array([est[int(k)] for k in kf.ids]))
@@ -51,10 +56,12 @@ def replayed(r, backend, reference: str):
     return dataclasses.replace(r, corrected=corrected, T_reference_own=T_ref_own), backend
 
 
-def run(config: Path, overrides: list[str], out: Path) -> dict:
+def run(config: Path, overrides: list[str], out: Path, folder: Path | None = None) -> dict:
+    """Run the robots (or take the finished run in ``folder``) and replay their inputs into each back end."""
     cfg = load_config(config, overrides + ["backend.kind=sliding_window"])
-    folder = out / "run_backend_timing"
-    Pipeline(cfg, folder, RichProgress()).run()
+    if folder is None:
+        folder = out / "run_backend_timing"
+        Pipeline(cfg, folder, RichProgress()).run()
     recorded, results = read_run(folder), {}
     for label, make in back_ends(cfg).items():
         robots, backends = {}, {}
@@ -107,11 +114,12 @@ def main(argv=None) -> None:
     ap.add_argument("--config", type=Path, default=Path("configs/kitti08_2robots.yaml"))
     ap.add_argument("--set", dest="overrides", action="append", default=[], help="dotted.key=value")
     ap.add_argument("--out", type=Path, default=Path("experiments/results"))
+    ap.add_argument("--run", type=Path, help="replay this finished run instead of running the robots")
     a = ap.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
-    results = run(a.config, a.overrides, a.out)
+    results = run(a.config, a.overrides, a.out, a.run)
     command = "python experiments/backend_timing.py --config " + str(a.config) + "".join(
-        f" --set {o}" for o in a.overrides)
+        f" --set {o}" for o in a.overrides) + (f" --run {a.run}" if a.run else "")
     (a.out / "backend_timing.md").write_text(table(results, command))
     plot(results, a.out / "backend_timing.png")
     print((a.out / "backend_timing.md").read_text())

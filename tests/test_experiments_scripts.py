@@ -164,10 +164,15 @@ def test_backend_timing_on_a_tiny_input(tmp_path):
                         + [a for o in TINY[1::2] for a in ("--set", o)])
     text = (res / "backend_timing.md").read_text()
     rows = [line for line in text.splitlines() if line.startswith(("| sliding", "| global"))]
-    assert len(rows) == 6 and (res / "backend_timing.png").stat().st_size > 1000  # 3 back ends x 2 robots
+    assert len(rows) == 8 and (res / "backend_timing.png").stat().st_size > 1000  # 4 back ends x 2 robots
     s = json.loads((res / "run_backend_timing" / "summary.json").read_text())
     steps = len(s["timing"]["backend_step_ms"]["r0"]["series"])
-    assert all(f"| r0 | {steps} |" in r for r in rows if "| r0 |" in r)  # every back end replayed every step
+    passes = [r for r in rows if "global pass" in r]
+    # every back end replayed every step (a global pass is one step more)
+    assert all(f"| r0 | {steps} |" in r for r in rows if "| r0 |" in r and r not in passes)
+    again = tmp_path / "again"
+    backend_timing.main(["--config", str(cfg), "--out", str(again), "--run", str(res / "run_backend_timing")])
+    assert "--run" in (again / "backend_timing.md").read_text() and not (again / "run_backend_timing").exists()
 
 
 def test_realism_on_a_tiny_input(tmp_path):
