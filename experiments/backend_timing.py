@@ -57,9 +57,12 @@ def replayed(r, backend, reference: str):
 
 
 def run(config: Path, overrides: list[str], out: Path, folder: Path | None = None) -> dict:
-    """Run the robots (or take the finished run in ``folder``) and replay their inputs into each back end."""
-    cfg = load_config(config, overrides + ["backend.kind=sliding_window"])
-    if folder is None:
+    """Run the robots (or take the finished run in ``folder``, with the config it ran with) and replay their
+    inputs into each back end."""
+    if folder is not None:
+        cfg = load_config(folder / "config.yaml", overrides)
+    else:
+        cfg = load_config(config, overrides + ["backend.kind=sliding_window"])
         folder = out / "run_backend_timing"
         Pipeline(cfg, folder, RichProgress()).run()
     recorded, results = read_run(folder), {}

@@ -19,7 +19,8 @@ RUNS = ROOT / "results" / "experiments"
 # default, for one that changes nothing; bump the epoch when a new default does change results.
 # 2: the motion filter's occupancy rule (mapping.motion_filter.occupied_weight, issue 15).
 # 3: intra-robot loops (loops.intra, issue 16).
-CACHE_EPOCH = 3
+# 4: the sliding window's global pass (backend.sliding_window.global_pass, issue 16).
+CACHE_EPOCH = 4
 
 
 @dataclass
@@ -62,13 +63,16 @@ def cached(c: Condition, root: Path) -> dict | None:
     return json.loads((out / "summary.json").read_text())
 
 
-def reuse(c: Condition, root: Path, runs: Path = RUNS) -> dict | None:
-    """An identical finished run kept by another experiment (the demo is the ablation's ``sw_25d``), linked
-    in as ``root/c.name``; None if there is none."""
+def reuse(c: Condition, root: Path) -> dict | None:
+    """An identical finished run kept by another experiment beside ``root`` (the demo is the ablation's
+    ``sw_25d``), linked in as ``root/c.name``; None if there is none. A link of an earlier reuse that no
+    longer matches is taken away first, so the run that replaces it never writes into the other's folder."""
     link = root / c.name
-    if link.exists() or link.is_symlink():
+    if link.is_symlink():
+        link.unlink()
+    elif link.exists():
         return None
-    for other in sorted(runs.glob("*/*/resolved.json")):
+    for other in sorted(root.parent.glob("*/*/resolved.json")):
         if other.parent.parent.resolve() == root.resolve():
             continue
         s = cached(Condition(other.parent.name, c.config, c.overrides), other.parent.parent)

@@ -80,3 +80,29 @@ def test_the_global_pass_corrects_the_past_as_the_global_graph_does():
     # loops from keyframe 70 on: a pass at 70, then at most one per 5 keyframes, and the last at the end
     assert passes.pass_.passes == 5 and window.pass_ is None
     assert len(passes.step_ms) == len(window.step_ms) + passes.pass_.passes
+
+
+def test_after_the_last_pass_trajectory_and_frame_transforms_are_the_global_graphs():
+    from dslam.backend import GlobalGraph, GlobalParams
+    from dslam.core.geometry import inv
+    from tests.helpers import drifting, two_robot_graph
+
+    own, T_frames, peer_world, peer_odom = two_robot_graph(40)
+    odo = drifting(own, 0.003)
+    odom = [0.003] * 3 + [0.02] * 3
+    sw = SlidingWindow(SlidingWindowParams(odom_sigmas=odom))
+    gl = GlobalGraph(GlobalParams(odom_sigmas=odom))
+    for b in (sw, gl):
+        for k, T in enumerate(odo):
+            b.add_keyframe(k, T)
+            if k in (5, 30, 35):
+                j = 39 - k
+                b.add_loop("r1", k, peer_odom[j], inv(own[k]) @ peer_world[j], j=j, loop_id=("r1", k, j))
+        # a loop far back, outside the window
+        b.add_loop("r1", 2, peer_odom[37], inv(own[2]) @ peer_world[37], j=37, loop_id=("r1", 2, 37))
+    online = sw.frame_transform("r1")
+    sw.finish()
+    assert sw.final and np.allclose(sw.frame_transform("r1"), gl.frame_transform("r1"), atol=1e-6)
+    assert not np.allclose(online, sw.frame_transform("r1"), atol=1e-6)
+    est, ref = sw.trajectory(), gl.trajectory()
+    assert max(np.abs(est[k] - ref[k]).max() for k in ref) < 1e-6

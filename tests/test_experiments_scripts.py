@@ -165,14 +165,14 @@ def test_backend_timing_on_a_tiny_input(tmp_path):
     text = (res / "backend_timing.md").read_text()
     rows = [line for line in text.splitlines() if line.startswith(("| sliding", "| global"))]
     assert len(rows) == 8 and (res / "backend_timing.png").stat().st_size > 1000  # 4 back ends x 2 robots
-    s = json.loads((res / "run_backend_timing" / "summary.json").read_text())
-    steps = len(s["timing"]["backend_step_ms"]["r0"]["series"])
-    passes = [r for r in rows if "global pass" in r]
-    # every back end replayed every step (a global pass is one step more)
-    assert all(f"| r0 | {steps} |" in r for r in rows if "| r0 |" in r and r not in passes)
+    steps = {r.split(" | ")[0]: int(r.split(" | ")[2]) for r in rows if "| r0 |" in r}
+    # every back end replayed every input (each global pass is one step more)
+    assert len(set(v for k, v in steps.items() if "global pass" not in k)) == 1
+    assert steps["| sliding window + global pass"] >= steps["| global iSAM2"] > 0
     again = tmp_path / "again"
     backend_timing.main(["--config", str(cfg), "--out", str(again), "--run", str(res / "run_backend_timing")])
-    assert "--run" in (again / "backend_timing.md").read_text() and not (again / "run_backend_timing").exists()
+    assert "--run" in (again / "backend_timing.md").read_text()
+    assert not (again / "run_backend_timing").exists()
 
 
 def test_realism_on_a_tiny_input(tmp_path):
@@ -223,3 +223,22 @@ def test_presets_on_a_tiny_input(tmp_path):
     r0 = [f"{s['robots']['r0']['rpe_trans_percent']:.3f}" for s in (ideal, kitti)]
     assert f"| r0: odometry drift (RPE) [%] | {r0[0]} | {r0[1]} |" in text  # read from both runs
     assert "| loops accepted / false |" in text
+
+
+def test_an_identical_run_of_another_experiment_is_linked_and_a_stale_link_taken_away(tmp_path):
+    import common
+
+    cfg = _tiny_config(tmp_path)
+    a, b = tmp_path / "runs" / "presets", tmp_path / "runs" / "ablation"
+    c = common.Condition("demo", cfg, ["backend.kind=global"])
+    (a / "demo").mkdir(parents=True)
+    (a / "demo" / "resolved.json").write_text(json.dumps({"_cache_epoch": common.CACHE_EPOCH,
+                                                          **common._resolved(c)}))
+    (a / "demo" / "summary.json").write_text(json.dumps({"robots": {}, "mark": 1}))
+    b.mkdir()
+    mine = common.Condition("sw_25d", cfg, ["backend.kind=global"])
+    assert common.reuse(mine, b)["mark"] == 1 and (b / "sw_25d").resolve() == (a / "demo").resolve()
+    assert common.cached(mine, b)["mark"] == 1  # read back through the link
+    other = common.Condition("sw_25d", cfg, ["backend.kind=sliding_window"])
+    assert common.cached(other, b) is None and common.reuse(other, b) is None
+    assert not (b / "sw_25d").exists() and (a / "demo" / "summary.json").exists()  # theirs untouched

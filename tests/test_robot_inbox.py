@@ -28,8 +28,9 @@ def test_the_inbox_hands_on_good_messages_and_counts_what_it_drops():
     inbox.on_payload("r1", _submap(kf=2)[:-5], 1.1)  # truncated
     inbox.on_payload("r2", _submap(robot="r1", kf=4), 1.2)  # claims to be another robot
     inbox.on_payload("r1", b"\x01" * 40, 1.3)  # not a message
+    inbox.on_payload("r0", _submap(robot="r0", kf=5), 1.4)  # under our own name (its loops are ours)
     assert handed == [("r1", 2)] and journal.messages == [("r1", 1.0)]  # only what was accepted is journaled
-    assert inbox.rejected == {"TruncatedMessage": 1, "SenderMismatch": 1, "MalformedMessage": 1}
+    assert inbox.rejected == {"TruncatedMessage": 1, "SenderMismatch": 1, "MalformedMessage": 1, "OwnName": 1}
     counts = inbox.counts()
     assert counts["submaps_received"] == {"r1": 1} and counts["peer_gnss_fixes"] == 0
 

@@ -55,3 +55,24 @@ def test_a_direct_link_and_fewer_hops_win_and_other_references_are_ignored():
     assert f.hops == 2 and np.allclose(f.T_reference_odom, inv(W["r0"]) @ W["r3"])
     direct = r3.resolve(_links(("r3", "r0"), ("r3", "r2"))("r3"))
     assert direct.hops == 1 and np.allclose(direct.T_reference_odom, inv(W["r0"]) @ W["r3"])
+
+
+def test_a_frame_that_cannot_be_is_ignored_and_the_codec_refuses_absurd_hops():
+    import pytest
+
+    from dslam.comm.codec import MalformedMessage, decode, encode
+    from dslam.comm.messages import Header, Submap25D
+
+    r2 = FrameChain("r2", "r0")
+    r2.on_peer_frame("r1", SharedFrame("r0", np.eye(4), 0))  # r1 is not the reference
+    r2.on_peer_frame("r3", SharedFrame("r0", np.eye(4), 200))
+    r2.on_peer_frame("r2", SharedFrame("r0", np.eye(4), 1))  # our own name
+    assert r2.peers == {}
+    r2.on_peer_frame("r0", SharedFrame("r0", np.eye(4), 0))
+    assert list(r2.peers) == ["r0"]
+    h = Header("r1", 3, 1.0, np.eye(4), frame=SharedFrame("r0", np.eye(4), 255))
+    with pytest.raises(MalformedMessage, match="255 links"):
+        decode(encode(Submap25D(h, 1.0, np.zeros((4, 4), np.float32), np.ones((4, 4), bool))))
+    plain = encode(Submap25D(Header("r1", 3, 1.0, np.eye(4)), 1.0, np.zeros((4, 4), np.float32),
+                             np.ones((4, 4), bool)))
+    assert plain[4] == 1  # without a frame, written as version 1: robots of either version read it

@@ -23,8 +23,11 @@ log = logging.getLogger(__name__)
 
 
 class GlobalPass:
+    """The global graph beside a sliding window, the inputs fed so far, and when the next pass is due."""
+
     def __init__(self, params: GraphParams, every: int):
         shared = {k: getattr(params, k) for k in GraphParams.model_fields}
+        shared["gnss_peer_fixes_kept"] = 0  # as the global baseline: nothing folded
         self.graph = GlobalGraph(GlobalParams(**shared, solver=Solver.ISAM2))
         self.every = every
         self.fed = 0  # inputs replayed so far

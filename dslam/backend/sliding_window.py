@@ -13,7 +13,10 @@ the prior that keeps the window from jumping at its junction with the fixed past
 
 With ``global_pass`` (default), a loop that reaches a keyframe outside the window also triggers a solve
 of the whole graph (:mod:`dslam.backend.global_pass`), whose estimate the keyframes outside the window
-take; the window itself stays the online estimate. Without it, this is the paper's window alone.
+take; the window itself stays the online estimate. A later loop's re-entry prior then holds its old
+keyframe at the corrected estimate (the past is taken as fixed, as always; the window's marginal prior
+still holds the past it left). When the data ends (:meth:`finish`), a last pass answers for every
+keyframe and for the frame transforms. Without ``global_pass``, this is the paper's window alone.
 """
 
 from __future__ import annotations
@@ -48,6 +51,7 @@ class SlidingWindow(PoseGraphBackend):
         self.smoother = gtsam.IncrementalFixedLagSmoother(lag, isam2_params(self.params))
         p = self.params
         self.pass_ = GlobalPass(p, p.global_pass_every) if p.global_pass else None
+        self.final = False  # the robot's data has ended and a last pass answers for the whole graph
 
     def in_window(self, k: int) -> bool:
         return self.latest - k < self.params.window_keyframes - 1 and k in self.odom
@@ -68,7 +72,20 @@ class SlidingWindow(PoseGraphBackend):
         self._reached_outside(outside)
 
     def finish(self) -> None:
+        """A last pass over every input, if any pass ran: then the whole trajectory and the frame
+        transforms are the global graph's, consistent with one another."""
+        if self.pass_ is None or not (self.pass_.due or self.pass_.passes):
+            return
+        self.pass_.due = True
         self._maybe_pass(final=True)
+        self.estimate.update(self.pass_.graph.trajectory())
+        self.final = True
+
+    def frame_transform(self, peer: str):
+        return self.pass_.graph.frame_transform(peer) if self.final else super().frame_transform(peer)
+
+    def enu_transform(self):
+        return self.pass_.graph.enu_transform() if self.final else super().enu_transform()
 
     def _reached_outside(self, outside: bool) -> None:
         if outside and self.pass_ is not None:
@@ -79,8 +96,9 @@ class SlidingWindow(PoseGraphBackend):
         if self.pass_ is None or not self.pass_.ready(self.latest, final):
             return
         t0 = time.perf_counter()
+        start = self.latest - self.params.window_keyframes + 1  # the window's keyframes (see _refresh)
         for k, T in self.pass_.run(self.inputs, self.latest).items():
-            if not self.in_window(k):
+            if k < start:
                 self.estimate[k] = T
         self.step_ms.append(1000 * (time.perf_counter() - t0))  # a pass is a step, timed like one
         self.step_keyframes.append(len(self.odom))

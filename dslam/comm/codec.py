@@ -8,7 +8,8 @@ Layout (little endian)::
           | [frame: reference_len u8, reference utf-8, hops u8, T_reference_odom 3x4 f64] | kind payload
     crc32 u32 over everything before it
 
-Version 2 added the optional shared frame (flag 0x02); version 1 messages (no frame) are still read.
+Version 2 added the optional shared frame (flag 0x02); a message without one is written as version 1, so
+robots of either version read it.
 
 Kind payloads: 2.5D ``nx u16, ny u16, cell f32, zstd(heights u16 cm, 0xFFFF unknown | free bitmask)``;
 2D ``nx u16, ny u16, cell f32, zstd(occupancy i8)``; 3D ``n u32, zstd(xyz i16 cm)``. Heights are
@@ -37,6 +38,7 @@ READABLE_VERSIONS = (1, 2)
 FLAG_GNSS = 0x01
 FLAG_FRAME = 0x02  # version 2 on
 MAX_FRAME_OFFSET_M = 1e7
+MAX_HOPS = 64  # links from the reference robot a shared frame may have come over
 MAX_MESSAGE_BYTES = 4 << 20
 MAX_GRID_SIDE = 1024
 MAX_POINTS = 400_000
@@ -115,7 +117,8 @@ def encode(msg: Message) -> bytes:
     h = msg.header
     flags = (FLAG_GNSS if h.gnss is not None else 0) | (FLAG_FRAME if h.frame is not None else 0)
     body = _header_bytes(msg.header) + _payload(msg)
-    head = _FIXED.pack(MAGIC, VERSION, int(msg.kind), flags, 0, len(body))
+    version = VERSION if h.frame is not None else 1  # without a frame, robots of version 1 read it too
+    head = _FIXED.pack(MAGIC, version, int(msg.kind), flags, 0, len(body))
     data = head + body
     if len(data) + _CRC.size > MAX_MESSAGE_BYTES:
         raise ValueError(f"message of {len(data)} bytes exceeds the {MAX_MESSAGE_BYTES}-byte limit")
@@ -192,6 +195,8 @@ def _pose(rows: np.ndarray) -> np.ndarray:
 def _read_frame(r: _Reader) -> SharedFrame:
     reference = _read_name(r, "reference robot")
     (hops,) = r.unpack("<B")
+    if hops > MAX_HOPS:
+        raise MalformedMessage(f"shared frame over {hops} links exceeds {MAX_HOPS}")
     T = _pose(np.frombuffer(r.take(96), "<f8").reshape(3, 4))
     R = T[:3, :3]
     if not np.all(np.isfinite(T)) or np.abs(T[:3, 3]).max() > MAX_FRAME_OFFSET_M:

@@ -16,6 +16,7 @@ over the path between them, and joins the robot's own PCM set.
 
 from __future__ import annotations
 
+import bisect
 import logging
 import time
 from collections import defaultdict
@@ -124,7 +125,8 @@ class Candidate:
 
 @dataclass
 class Query:
-    """One online query of a peer submap against our keyframes (for recall@1)."""
+    """One online query against our keyframes (for recall@1): a peer's submap, or (``peer`` our own name)
+    our new keyframe ``peer_kf``; ``db_size`` keyframes could answer it."""
 
     peer: str
     peer_kf: int
@@ -146,6 +148,7 @@ class LoopDetector:
         self.own_poses: dict[int, np.ndarray] = {}
         self.own_targets: dict = {}
         self.own_travel: dict[int, float] = {}  # path length at each own keyframe (m)
+        self._db_travel: list[float] = []  # the same, in the own database's order
         self.peer_db: dict[str, DescriptorDB] = {}
         self.peer_grids: dict[str, dict[int, HeightGrid]] = defaultdict(dict)
         self.peer_poses: dict[str, dict[int, np.ndarray]] = defaultdict(dict)
@@ -176,6 +179,7 @@ class LoopDetector:
         if self.params.intra.enabled:
             self._intra_query(kf, desc)
         self.own_db.add(kf, desc)
+        self._db_travel.append(self.own_travel[kf])
         for peer, db in self.peer_db.items():
             found = self._query(db, desc)
             if found is not None:  # we are the query: the pose is T_peer_own
@@ -186,9 +190,9 @@ class LoopDetector:
         """Our new keyframe ``kf`` against our keyframes at least ``min_travel_m`` back along the path."""
         if self.name not in self.pcm:
             self.pcm[self.name] = Pcm(self.params.pcm)
-        travel = np.array([self.own_travel[k] for k in self.own_db.keys])  # in the database's order
-        recent = int(np.count_nonzero(travel > self.own_travel[kf] - self.params.intra.min_travel_m))
-        eligible = len(self.own_db) - recent
+        # the path only grows along the database's order: the eligible keyframes are a prefix of it
+        eligible = bisect.bisect_right(self._db_travel, self.own_travel[kf] - self.params.intra.min_travel_m)
+        recent = len(self.own_db) - eligible
         if eligible <= 0:
             return
         found = best_match(self.recognizer, self.own_db, desc, self.params, self.timing_ms,

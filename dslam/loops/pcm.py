@@ -36,7 +36,8 @@ class PcmParams(BaseModel):
 
 @dataclass
 class LoopHypothesis:
-    """A loop between own keyframe ``i`` and peer keyframe ``j``: ``T_own_peer`` maps peer to own frame."""
+    """A loop between own keyframe ``i`` and peer keyframe ``j``: ``T_own_peer`` maps peer to own frame.
+    For an own loop, ``j`` is the robot's own later keyframe and ``T_odom_peer`` its odometry pose."""
 
     i: int
     j: int

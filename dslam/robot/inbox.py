@@ -36,6 +36,10 @@ class PeerInbox:
             self.rejected[type(e).__name__] += 1
             log.warning("%s: dropped a message from %s: %s", self.name, sender, e)
             return
+        if sender == self.name:
+            self.rejected["OwnName"] += 1
+            log.warning("%s: dropped a message sent under its own name", self.name)
+            return
         if msg.header.robot != sender:
             self.rejected["SenderMismatch"] += 1
             log.warning("%s: dropped a message from %s claiming to be %s",

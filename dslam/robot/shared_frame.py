@@ -14,25 +14,37 @@ transform, so the chain follows both links as they improve. Frames are ``T_<to>_
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
 
 import numpy as np
 
+from dslam.comm.codec import MAX_HOPS
 from dslam.comm.messages import SharedFrame
 from dslam.core.geometry import inv
+
+log = logging.getLogger(__name__)
 
 FrameTransform = Callable[[str], "np.ndarray | None"]  # peer -> T_own_peer (the back end's), or None
 
 
 class FrameChain:
+    """The robot's own name, the reference robot's, and the latest shared frame each peer sent."""
+
     def __init__(self, name: str, reference: str):
         self.name, self.reference = name, reference
         self.peers: dict[str, SharedFrame] = {}  # the latest shared frame each peer sent
 
     def on_peer_frame(self, peer: str, frame: SharedFrame | None) -> None:
-        """The shared frame in a header from ``peer`` (ignored unless it is of our reference robot)."""
-        if frame is not None and frame.reference == self.reference and peer != self.name:
-            self.peers[peer] = frame
+        """The shared frame in a header from ``peer``: ignored unless it is of our reference robot, and
+        (logged) if it claims what cannot be, 0 links from a robot that is not the reference or more
+        than ``MAX_HOPS``."""
+        if frame is None or frame.reference != self.reference or peer == self.name:
+            return
+        if (frame.hops == 0) != (peer == self.reference) or frame.hops >= MAX_HOPS:
+            log.warning("%s: ignored %s's shared frame over %d links", self.name, peer, frame.hops)
+            return
+        self.peers[peer] = frame
 
     def resolve(self, frame_transform: FrameTransform) -> SharedFrame | None:
         """This robot's place in the shared frame now, or None before any chain reaches the reference."""
