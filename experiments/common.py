@@ -20,7 +20,8 @@ RUNS = ROOT / "results" / "experiments"
 # 2: the motion filter's occupancy rule (mapping.motion_filter.occupied_weight, issue 15).
 # 3: intra-robot loops (loops.intra, issue 16).
 # 4: the sliding window's global pass (backend.sliding_window.global_pass, issue 16).
-CACHE_EPOCH = 4
+# 5: loop noise from the measured residuals (backend.*.loop_sigmas, issue 16).
+CACHE_EPOCH = 5
 
 
 @dataclass

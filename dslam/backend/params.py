@@ -21,9 +21,14 @@ class GraphParams(BaseModel):
     prior_sigmas: Sigmas = _six([1e-4] * 3 + [1e-3] * 3)
     # Per keyframe step (about 4 m): 0.5 mrad and 1 cm, a few times KISS-ICP's drift on the simulated data.
     odom_sigmas: Sigmas = _six([0.0005] * 3 + [0.01] * 3)
-    # Planar loops from 2.5D submaps: two vehicles at one place stand on the same road surface, so their
-    # relative roll, pitch and height are near zero, and informative at about 0.01 rad and 0.3 m.
-    loop_sigmas: Sigmas = _six([0.01, 0.01, 0.005, 0.1, 0.1, 0.3])
+    # Planar loops from 2.5D submaps: ICP gives x, y and yaw; roll, pitch and height are taken as zero
+    # (two vehicles at one place stand on the same road surface). The sigmas are the RMS residuals of the
+    # accepted loops against the truth on the demo run under both presets (issue 16; 59-85 inter-robot and
+    # 12-22 own loops): roll 0.022-0.030, pitch 0.018-0.028, yaw 0.0007-0.0019 rad; x 0.04-0.09, y 0.03-0.06,
+    # z 0.18-0.38 m. The earlier 0.01 rad and 0.3 m held roll and pitch three times too tight, which bent
+    # the trajectory in height at every loop (own ATE of r0 on realism: ideal 0.30 m against odometry's
+    # 0.15 m; 0.14 m with these).
+    loop_sigmas: Sigmas = _six([0.03, 0.03, 0.002, 0.1, 0.1, 0.4])
     loop_huber_k: float = Field(1.345, gt=0)
     peer_sigmas: Sigmas = _six([0.005] * 3 + [0.05] * 3)
     # A weak prior on a peer's frame t_p where its first loop places it: it keeps the problem determinate
