@@ -36,6 +36,7 @@ EXPERIMENTS = [  # (results file, what it reproduces, command)
     ("dynamic_removal.md", "which points dynamic point removal takes, against the simulator's truth",
      ["experiments/dynamic_removal.py"]),
     ("scaling.md", "teams of 1, 2, 4 and 8 robots on one procedural city", ["experiments/scaling.py"]),
+    ("loop_noise.md", "the loop factors' noise from measured residuals", ["experiments/loop_noise.py"]),
 ]
 
 

@@ -173,6 +173,12 @@ def test_backend_timing_on_a_tiny_input(tmp_path):
     backend_timing.main(["--config", str(cfg), "--out", str(again), "--run", str(res / "run_backend_timing")])
     assert "--run" in (again / "backend_timing.md").read_text()
     assert not (again / "run_backend_timing").exists()
+    import loop_noise  # the same run's loops against the truth, and its inputs replayed with both sigmas
+
+    loop_noise.main(["--runs", str(res / "run_backend_timing"), "--out", str(again)])
+    text = (again / "loop_noise.md").read_text()
+    assert "| run_backend_timing | between robots |" in text or "| run_backend_timing | own path |" in text
+    assert text.count("| run_backend_timing | window") == 4 and "odometry alone" in text
 
 
 def test_realism_on_a_tiny_input(tmp_path):
