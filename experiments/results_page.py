@@ -65,13 +65,18 @@ runs they name. The sections under [Experiments](#experiments) are generated.
 
 Since issue 15 `make demo` runs on `realism: kitti`: the HDL-64E's effects and Karlsruhe's suburb
 ([docs/datasets.md](../docs/datasets.md)). [presets.md](#presetsmd) sets the two presets side by side,
-from one run of each (`python experiments/presets.py`). Under `kitti`, odometry drifts 0.40 / 0.67 %
-(r0 / r1; KISS-ICP on the real 08 scans: 0.82 %). The joint ATE is 3.77 / 3.36 m, against 4.01 / 3.40 m
-for odometry alone: the back end beats odometry on both robots, though by little, and the figures sit
-beside the paper's 3.0 / 3.98 m on real KITTI-08. There are 59 loops, none false. Online recall@1 falls
-from 0.98 to 0.82 (44 queries; the goal is 0.8). Offline recall@1 falls from 0.77 to 0.45 for RING and
-from 0.72 to 0.34 for Scan Context: parked cars change between visits, and hedges and canopies return
-differently on every scan. PCM rejects all 18 injected outliers and keeps every true loop.
+from one run of each (`python experiments/presets.py`, at commit 7014ad5). Since issue 16 each robot also
+closes loops along its own path, the sliding window runs a global pass when a loop reaches outside it,
+and the loop noise comes from measured residuals ([loop_noise.md](#loop_noisemd)). Under `kitti`, the
+drift after the back end is 0.37 / 0.67 % (r0 / r1; KISS-ICP on the real 08 scans: 0.82 %). The ATE in
+each robot's own frame is 1.09 / 1.81 m against odometry's 1.44 / 2.60 m (0.76x / 0.69x); the joint ATE
+is 3.13 / 2.60 m against 3.48 / 3.34 m for odometry placed with the same frame transform (0.90x /
+0.78x; issue 16's goal: 0.7x / 0.9x), beside the paper's 3.0 / 3.98 m on real KITTI-08 (before issue 16:
+3.77 / 3.36 m). There are 59 loops between the robots and 12 along their own paths (recall@1 0.76 on
+17 queries), none false. Online recall@1 between robots falls from 0.98 to 0.82 (44 queries; the goal is
+0.8). Offline recall@1 falls from 0.77 to 0.45 for RING and from 0.72 to 0.34 for Scan Context: parked
+cars change between visits, and hedges and canopies return differently on every scan. PCM rejects all 18
+injected outliers between robots and all 4 among own loops, and keeps every true loop.
 [pr_curves.md](#pr_curvesmd), now on `kitti`, is where RING's threshold comes from: its recall is
 highest (0.425) from 0.94 down, so 0.85 loses no revisit; ICP and PCM, not the threshold, keep the
 false matches out.
@@ -82,7 +87,8 @@ changes of this issue brought the static figure from 5.0 % down: mixed returns t
 surface are labelled apart (`mixed`, 8.5 % of the points; removed at 35 %), and the motion filter's
 occupancy rule keeps what scans saw occupied more often than free (below). Parked cars that left between
 visits (`changed`) are removed at 12.6 / 2.5 %: only eq. 5, with the other robot's view, can see that
-they left. The map's median distance to the truth is 2.29 / 1.55 m, the trajectory's error. [dynamic_removal.md](#dynamic_removalmd) runs the frame-to-frame filter
+they left. The map's median distance to the truth is 1.42 / 1.25 m (2.29 / 1.55 m before issue 16),
+the trajectory's error. [dynamic_removal.md](#dynamic_removalmd) runs the frame-to-frame filter
 alone with ground-truth poses. Before this issue's occupancy rule (`--set
 mapping.motion_filter.occupied_weight=0`) it removed 1.31 % of the static points and 86.7 % of the dynamic
 ones, most of the static ones returns from inside tree crowns (12 % of them). A point now stays unless
@@ -94,9 +100,10 @@ gives 0.74 % and 79.5 %, three votes (`min_votes=3`) 0.62 % and 77.1 %, a margin
 
 [Repeatability](#repeatabilitymd) is now on `kitti`: 12 robot runs, mean joint ATE 0.475 m, variance
 0.042, 95 % CI [0.345, 0.605], beside the paper's 0.550 m [0.440, 0.660] on real KITTI-08; under
-`ideal` it was 0.253 m [0.235, 0.271], since drift then hardly grew with the segment's length. The
-ablation and the DiSCo-like comparison are not yet re-run on `kitti`: their sections below are on
-`realism: ideal`, as is the rest of this section (the code as of issue 14).
+`ideal` it was 0.253 m [0.235, 0.271], since drift then hardly grew with the segment's length (both at
+issue 15's code). The ablation (two of its four conditions) and the DiSCo-like comparison ran on `kitti`
+at commit d94f6cd, before issue 16's back-end changes; the rest of this section is on `realism: ideal`
+(the code as of issue 14).
 
 ### realism: ideal
 
