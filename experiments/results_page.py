@@ -77,6 +77,12 @@ is 3.13 / 2.60 m against 3.48 / 3.34 m for odometry placed with the same frame t
 0.8). Offline recall@1 falls from 0.77 to 0.45 for RING and from 0.72 to 0.34 for Scan Context: parked
 cars change between visits, and hedges and canopies return differently on every scan. PCM rejects all 18
 injected outliers between robots and all 4 among own loops, and keeps every true loop.
+
+Three robots (`dslam run configs/kitti08_3robots.yaml --out results/kitti08_3robots --set
+odometry.registration.max_num_threads=1`, at commit 7014ad5): r2 meets only r1, yet all three are in the
+shared frame, r2 through r1 from its 111.6 s on (issue 16's transitive frame). Joint ATE r0 / r1 / r2
+3.55 / 2.19 / 5.11 m, against 3.76 / 1.80 / 4.94 m for odometry placed with the same frames; 73 loops
+between robots and 5 own, none false.
 [pr_curves.md](#pr_curvesmd), now on `kitti`, is where RING's threshold comes from: its recall is
 highest (0.425) from 0.94 down, so 0.85 loses no revisit; ICP and PCM, not the threshold, keep the
 false matches out.
