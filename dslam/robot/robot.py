@@ -93,11 +93,12 @@ class Robot:
         with self.clock.stage(Stage.LOOPS):
             self.loops.add_own(kf.id, grid, kf.T_odom_lidar, stacked)
         self._sync_loops()
-        if self.joined_at_s is None and self.T_reference_own() is not None:
+        frame = self.shared_frame()  # once: each call asks the back end for its frame transforms
+        if self.joined_at_s is None and frame is not None:
             self.joined_at_s = kf.t
-        with self.clock.stage(Stage.MAPPING):
-            self.map.follow(self.T_reference_own(), *self._estimate())  # the map follows the back end
-        header = self.publisher.header(kf, self._sent_pose(kf), self.shared_frame())
+        with self.clock.stage(Stage.MAPPING):  # the map follows the back end
+            self.map.follow(None if frame is None else frame.T_reference_odom, *self._estimate())
+        header = self.publisher.header(kf, self._sent_pose(kf), frame)
         msgs = submap_messages(header, self.keyframes, grid)
         with self.clock.stage(Stage.ENCODE):
             self.publisher.publish(msgs, kf.t)
