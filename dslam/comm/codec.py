@@ -30,6 +30,7 @@ import zstandard
 
 from dslam.comm.messages import Cloud3D, Header, Message, MsgKind, SharedFrame, Submap2D, Submap25D
 from dslam.core.errors import DslamError
+from dslam.core.geometry import is_rigid
 from dslam.core.gnss import GnssFix, plausible
 
 MAGIC = b"DSLM"
@@ -198,10 +199,9 @@ def _read_frame(r: _Reader) -> SharedFrame:
     if hops > MAX_HOPS:
         raise MalformedMessage(f"shared frame over {hops} links exceeds {MAX_HOPS}")
     T = _pose(np.frombuffer(r.take(96), "<f8").reshape(3, 4))
-    R = T[:3, :3]
     if not np.all(np.isfinite(T)) or np.abs(T[:3, 3]).max() > MAX_FRAME_OFFSET_M:
         raise MalformedMessage("shared frame is not finite or lies absurdly far")
-    if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
+    if not is_rigid(T, tol=1e-6):
         raise MalformedMessage("shared frame's rotation is not a rotation")
     return SharedFrame(reference, T, int(hops))
 

@@ -90,9 +90,9 @@ def is_rigid(T: np.ndarray, tol: float = 1e-4) -> bool:
         return False
     R = T[:3, :3]
     return (
-        np.allclose(R @ R.T, np.eye(3), atol=tol)
+        np.abs(R @ R.T - np.eye(3)).max() <= tol
         and abs(np.linalg.det(R) - 1.0) < tol
-        and np.allclose(T[3], [0, 0, 0, 1], atol=tol)
+        and np.abs(T[3] - [0, 0, 0, 1]).max() <= tol
     )
 
 
