@@ -27,9 +27,8 @@ from scipy.spatial.transform import Rotation  # noqa: E402
 
 from dslam.backend import SlidingWindow, SlidingWindowParams  # noqa: E402
 from dslam.core.geometry import inv  # noqa: E402
-from dslam.eval.joint import joint_ate  # noqa: E402
+from dslam.eval.joint import joint_ate, joint_rmse  # noqa: E402
 from dslam.eval.loops import gt_kf_poses  # noqa: E402
-from dslam.eval.metrics import align_se3  # noqa: E402
 from dslam.results import read_run  # noqa: E402
 
 BEFORE = [0.01, 0.01, 0.005, 0.1, 0.1, 0.3]  # loop_sigmas until issue 16
@@ -54,9 +53,8 @@ def residuals(run) -> dict[str, np.ndarray]:
 
 
 def own_ate(r, truth) -> float:
-    A = align_se3(r.corrected, truth.gt_poses)
-    d = (A[None] @ r.corrected)[:, :3, 3] - truth.gt_poses[:, :3, 3]
-    return float(np.sqrt(np.mean(np.sum(d**2, axis=1))))
+    """ATE RMSE (m) of a robot's corrected trajectory in its own frame, after one SE(3) alignment."""
+    return joint_rmse({r.name: r.corrected}, {r.name: truth.gt_poses})[r.name]
 
 
 def replays(run) -> dict[str, dict]:
