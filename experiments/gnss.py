@@ -2,12 +2,13 @@
 
     python experiments/gnss.py [--config configs/kitti08_2robots.yaml] [--data KITTI_ROOT]
 
-Conditions: no GNSS (the ablation's ``sw_25d``, shared through the cache); simulated RTK fixes (3 cm / 6 cm)
-with and without the inter-robot loops, a peer's fixes moving ``e`` (the default) or holding it
-(``gnss_peer_fixes_move_enu: false``); a standard receiver (1.5 m / 3 m) with loops; and RTK with the
-submaps carrying the odometry pose instead of the back end's estimate (``comm.pose``), which shows why the
-GNSS conditions send the estimate. The GNSS runs leave the global map out (it does not feed back into the
-trajectories). Writes ``gnss.md`` and ``gnss.png`` (trajectories in the shared frame).
+Conditions, in the order they run: no GNSS (the demo, shared through the cache); simulated RTK fixes
+(3 cm / 6 cm) and a standard receiver (1.5 m / 3 m) with the loops; no GNSS with the submaps carrying the
+back end's estimate (``comm.pose=estimate``, what the GNSS runs send: a peer's corrected path, so that one
+rigid frame transform places it) instead of the odometry pose; RTK with the odometry pose (a peer's raw
+path on one rigid transform); RTK and the standard receiver without loops. The GNSS runs leave the global
+map out (it does not feed back into the trajectories). Writes ``gnss.md`` and ``gnss.png`` (trajectories in
+the shared frame).
 """
 
 from __future__ import annotations
@@ -22,19 +23,17 @@ from plots import shared_frame_panels  # noqa: E402
 
 RTK = ["gnss.simulate=true", "gnss.sigma_h_m=0.03", "gnss.sigma_v_m=0.06"]
 STANDARD = ["gnss.simulate=true", "gnss.sigma_h_m=1.5", "gnss.sigma_v_m=3.0"]
-GNSS_RUN = ["mapping.enabled=false", "comm.pose=estimate"]
-HOLD_E = ["backend.sliding_window.gnss_peer_fixes_move_enu=false",
-          "backend.global_graph.gnss_peer_fixes_move_enu=false"]
+# the GNSS runs leave the global map out; one KISS-ICP thread each, so that two run side by side
+LEAN = ["mapping.enabled=false", "odometry.registration.max_num_threads=1"]
+ESTIMATE, ODOMETRY = ["comm.pose=estimate"], ["comm.pose=odometry"]
 CONDITIONS = {  # name: (label, overrides)
-    "sw_25d": ("no GNSS (loops only)", ["backend.kind=sliding_window", "comm.send=[2.5d]"]),
-    "gnss_rtk": ("RTK + loops, peer fixes hold e", RTK + GNSS_RUN + HOLD_E),
-    "gnss_rtk_noloops": ("RTK, no loops", RTK + GNSS_RUN + [
-        "loops.enabled=false", "backend.sliding_window.gnss_peer_fixes_move_enu=true"]),
-    "gnss_rtk_noloops_held": ("RTK, no loops, peer fixes hold e",
-                              RTK + GNSS_RUN + ["loops.enabled=false"] + HOLD_E),
-    "gnss_standard": ("standard GNSS + loops, peer fixes hold e", STANDARD + GNSS_RUN + HOLD_E),
-    "gnss_rtk_odompose": ("RTK + loops, odometry pose sent, peer fixes hold e",
-                          RTK + ["mapping.enabled=false", "comm.pose=odometry"] + HOLD_E),
+    "sw_25d": ("no GNSS, loops, odometry sent (the demo)", ["backend.kind=sliding_window", "comm.send=[2.5d]"]),
+    "gnss_rtk": ("RTK + loops, estimate sent", RTK + LEAN + ESTIMATE),
+    "gnss_standard": ("standard GNSS + loops, estimate sent", STANDARD + LEAN + ESTIMATE),
+    "loops_estimate": ("no GNSS, loops, estimate sent", LEAN + ESTIMATE),
+    "gnss_rtk_odompose": ("RTK + loops, odometry sent", RTK + LEAN + ODOMETRY),
+    "gnss_rtk_noloops": ("RTK, no loops", RTK + LEAN + ESTIMATE + ["loops.enabled=false"]),
+    "gnss_standard_noloops": ("standard GNSS, no loops", STANDARD + LEAN + ESTIMATE + ["loops.enabled=false"]),
 }
 
 
