@@ -27,13 +27,15 @@ STANDARD = ["gnss.simulate=true", "gnss.sigma_h_m=1.5", "gnss.sigma_v_m=3.0"]
 LEAN = ["mapping.enabled=false", "odometry.registration.max_num_threads=1"]
 ESTIMATE, ODOMETRY = ["comm.pose=estimate"], ["comm.pose=odometry"]
 CONDITIONS = {  # name: (label, overrides)
-    "sw_25d": ("no GNSS, loops, odometry sent (the demo)", ["backend.kind=sliding_window", "comm.send=[2.5d]"]),
+    "sw_25d": ("no GNSS, loops, odometry sent (the demo)",
+               ["backend.kind=sliding_window", "comm.send=[2.5d]"]),
     "gnss_rtk": ("RTK + loops, estimate sent", RTK + LEAN + ESTIMATE),
     "gnss_standard": ("standard GNSS + loops, estimate sent", STANDARD + LEAN + ESTIMATE),
     "loops_estimate": ("no GNSS, loops, estimate sent", LEAN + ESTIMATE),
     "gnss_rtk_odompose": ("RTK + loops, odometry sent", RTK + LEAN + ODOMETRY),
     "gnss_rtk_noloops": ("RTK, no loops", RTK + LEAN + ESTIMATE + ["loops.enabled=false"]),
-    "gnss_standard_noloops": ("standard GNSS, no loops", STANDARD + LEAN + ESTIMATE + ["loops.enabled=false"]),
+    "gnss_standard_noloops": ("standard GNSS, no loops",
+                              STANDARD + LEAN + ESTIMATE + ["loops.enabled=false"]),
 }
 
 
