@@ -162,3 +162,43 @@ def test_loops_own_and_peer_fixes_together_in_the_window():
             sw.add_loop("r1", i, peer_odom[len(own) - 1 - i], inv(own[i]) @ peer_world[len(own) - 1 - i])
     err = inv(T_frames) @ sw.frame_transform("r1")
     assert np.linalg.norm(err[:3, 3]) < 0.1
+
+
+def _enu_error(T_enu_pose, T_own_true) -> float:
+    return float(np.linalg.norm(T_enu_pose[:3, 3] - (T_ENU_OWN @ T_own_true)[:3, 3]))
+
+
+@pytest.mark.parametrize("kind", ["sliding_window", "global"])
+def test_a_drifting_peer_sending_its_corrected_path_is_placed_better_than_its_odometry(kind):
+    """Issue 16's peer path that bends: a peer whose odometry drifts places its keyframes on one rigid
+    ``t_p`` only as well as its drift allows; sending its back end's estimate (``comm.pose: estimate``,
+    corrected by its own fixes) instead lets our graph fit the whole path."""
+    own, T_frames, peer_world, _ = two_robot_graph(n=40)
+    n = len(own)
+    # the peer's odometry turns 1 mrad a step too far (twice the default odometry sigma): 4 m off at its end
+    peer_odom = drifting([inv(T_frames) @ P for P in peer_world], 0.001)
+    rng, peer = np.random.default_rng(9), SlidingWindow()
+    sent_estimate = []
+    for j, P in enumerate(peer_odom):  # the peer's own back end, its fixes on its own path
+        peer.add_keyframe(j, P, _fix(peer_world[j], rng))
+        sent_estimate.append(peer.estimate[j])  # what it sends right after the keyframe's step
+    errors = {}
+    for name, sent in (("odometry", peer_odom), ("estimate", sent_estimate)):
+        b = SlidingWindow() if kind == "sliding_window" else GlobalGraph()
+        rng = np.random.default_rng(10)
+        for k, T in enumerate(own):
+            b.add_keyframe(k, T, _fix(T, rng))
+            j = n - 1 - k  # the peer drives back along our road: loop k <-> j, every 4th keyframe
+            b.add_peer_gnss("r1", sent[j], _fix(peer_world[j], rng))
+            if k % 4 == 0:
+                b.add_loop("r1", k, sent[j], inv(own[k]) @ peer_world[j], j=j, loop_id=("r1", k, j))
+        # in ENU, the frame the fixes are in (our own frame tilts with e: see the test above)
+        T_enu_own, T_own_peer = inv(b.enu_transform()), b.frame_transform("r1")
+        placed = [_enu_error(T_enu_own @ T_own_peer @ sent[j], peer_world[j]) for j in range(n)]
+        mine = [_enu_error(T_enu_own @ b.trajectory()[k], own[k]) for k in range(n)]
+        errors[name] = (max(placed), max(mine))
+    # the drifted path is more than half a metre off its best rigid placement, the corrected one a few
+    # decimetres at most (measured: window 1.16 against 0.14 m, global 0.64 against 0.13 m); with RTK our
+    # own fixes hold our own path either way (0.04-0.06 m)
+    assert errors["odometry"][0] > 0.5 and errors["estimate"][0] < errors["odometry"][0] / 3, errors
+    assert errors["estimate"][1] < 0.06, errors
