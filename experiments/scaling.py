@@ -52,7 +52,10 @@ def per_robot(s: dict, entry_bytes: int) -> dict[str, dict]:
         b, km = by_robot.get(name, {}), r.get("length_m", 0.0) / 1000
         entries = r["keyframes"] + sum(r.get("submaps_received", {}).values())
         out[name] = {
-            "compute_ms_per_scan": 1000 * r["timing"]["compute_s"] / max(r["frames"], 1),
+            # CPU seconds where the run kept them (they do not grow with the machine's load), else wall
+            "compute_ms_per_scan": 1000 * (r["timing"].get("compute_cpu_s") or r["timing"]["compute_s"])
+            / max(r["frames"], 1),
+            "wall_ms_per_scan": 1000 * r["timing"]["compute_s"] / max(r["frames"], 1),
             "sent_bytes": b.get("sent_bytes", 0), "received_bytes": b.get("received_bytes", 0),
             "sent_kb_per_km": b.get("sent_bytes", 0) / 1000 / km if km else None,
             "received_kb_per_km": b.get("received_bytes", 0) / 1000 / km if km else None,
@@ -76,10 +79,11 @@ def _max(rows: list[dict], key: str) -> float | None:
 
 def table(summaries: dict, sizes: list[int], entry_bytes: int, command: str) -> str:
     rows = [f"# Scaling: teams of N robots on one procedural city\n\n`{command}`\n",
-            "| N | compute per scan, mean [ms] | x N=2 | sent / received per robot [MB] "
-            "| sent / received per km [kB] | descriptor DB per robot, max [entries / MB] | query median [ms] "
+            "| N | CPU per scan, mean [ms] | x N=2 | wall per scan, mean [ms] "
+            "| sent / received per robot [MB] | sent / received per km [kB] "
+            "| descriptor DB per robot, max [entries / MB] | query median [ms] "
             "| back-end step p99, max [ms] | ATE joint, mean [m] | robots joined | joined by, latest [s] |",
-            "|" + "---|" * 11]
+            "|" + "---|" * 12]
     base = None
     if "n2" in summaries:
         base = _mean(list(per_robot(summaries["n2"], entry_bytes).values()), "compute_ms_per_scan")
@@ -92,16 +96,19 @@ def table(summaries: dict, sizes: list[int], entry_bytes: int, command: str) -> 
         joined = sum(1 for x in r if x["in_shared_frame"])
         rows.append(
             f"| {n} | {fmt(c, 1)} | {fmt(c / base if base and c else None)} "
+            f"| {fmt(_mean(r, 'wall_ms_per_scan'), 1)} "
             f"| {fmt(_mean(r, 'sent_bytes') / 1e6)} / {fmt(_mean(r, 'received_bytes') / 1e6)} "
             f"| {fmt(_mean(r, 'sent_kb_per_km'), 0)} / {fmt(_mean(r, 'received_kb_per_km'), 0)} "
             f"| {fmt(_max(r, 'db_entries'), 0)} / {fmt(_max(r, 'db_mb'))} "
             f"| {fmt(s.get('loops', {}).get('timing', {}).get('query_ms_median'))} "
             f"| {fmt(_max(r, 'step_p99_ms'))} | {fmt(_mean(r, 'ate_joint_m'))} | {joined} of {len(r)} "
             f"| {fmt(_max(r, 'joined_at_s'), 1)} |")
-    rows.append("\nCompute per scan is each robot's own stages (odometry, keyframes and grids, loops, back "
-                f"end, map, encoding) over its frames, the scan simulation excluded; one RING entry holds "
+    rows.append("\nCompute per scan is each robot's own stages (odometry, keyframes and grids, loops, "
+                "back end, map, encoding) over its frames, the scan simulation excluded: CPU seconds (every "
+                "thread of the process), which other processes on the cores do not inflate, and beside "
+                "them the wall seconds, which they do. One RING entry holds "
                 f"{entry_bytes:,} bytes. All robots of a team run in one process on this machine, one after "
-                "another in time order, so compute is measured per robot, not as wall time.")
+                "another in time order, so compute is measured per robot, not as the team's wall time.")
     return "\n".join(rows) + "\n\n![](scaling.png)\n"
 
 
@@ -113,7 +120,7 @@ def plot(summaries: dict, sizes: list[int], entry_bytes: int, path: Path) -> Non
 
     ns = [n for n in sizes if f"n{n}" in summaries]
     rows = {n: list(per_robot(summaries[f"n{n}"], entry_bytes).values()) for n in ns}
-    panels = [("compute per scan [ms]", "compute_ms_per_scan"), ("received per robot [MB]", "received_bytes"),
+    panels = [("CPU per scan [ms]", "compute_ms_per_scan"), ("received per robot [MB]", "received_bytes"),
               ("descriptor DB per robot [entries]", "db_entries"), ("joined the shared frame at [s]",
                                                                    "joined_at_s")]
     fig, axes = plt.subplots(1, 4, figsize=(14, 3.2))

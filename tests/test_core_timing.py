@@ -34,3 +34,20 @@ def test_stages_named_by_enum_are_kept_by_their_value():
     with clock.stage(Stage.LOOPS):
         pass
     assert list(clock.as_dict()) == ["loops"]
+
+
+def _spin(seconds: float) -> None:
+    end = time.process_time() + seconds
+    while time.process_time() < end:
+        pass
+
+
+def test_cpu_seconds_count_work_not_waiting_and_nest_like_wall_seconds():
+    clock = StageClock()
+    with clock.stage("outer"):
+        time.sleep(0.05)  # waiting: wall time, next to no CPU
+        with clock.stage("inner"):
+            _spin(0.05)
+    cpu, wall = clock.cpu_dict(), clock.as_dict()
+    assert cpu["outer"] < 0.02 and wall["outer"] >= 0.045
+    assert cpu["inner"] >= 0.045  # the spin is the inner stage's, not the outer one's

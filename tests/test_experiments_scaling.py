@@ -39,3 +39,7 @@ def test_a_chain_of_three_robots_shares_one_frame_and_the_scaling_table_reads_it
     rows = scaling.per_robot(s, 100)
     assert rows["r1"]["db_entries"] == s["robots"]["r1"]["keyframes"] + sum(
         s["robots"]["r1"]["submaps_received"].values())
+    # compute per scan is in CPU seconds, which the run kept beside the wall seconds
+    t = s["robots"]["r1"]["timing"]
+    frames = s["robots"]["r1"]["frames"]
+    assert t["compute_cpu_s"] > 0 and rows["r1"]["compute_ms_per_scan"] == 1000 * t["compute_cpu_s"] / frames

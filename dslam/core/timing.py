@@ -1,8 +1,12 @@
-"""Stage timing: exclusive wall seconds per named stage, kept by one context manager.
+"""Stage timing: exclusive wall and CPU seconds per named stage, kept by one context manager.
 
 ``with clock.stage("loops"):`` adds the time spent inside to ``loops``, less the time of any stage
 entered inside it, so stages nest (a keyframe's publishing holds loop detection, the back end and the
 map) and their sums add up to the time spent in all of them, with no stage counted twice.
+
+Wall seconds are what a robot waits; CPU seconds (``time.process_time``: every thread of the process, so
+KISS-ICP's worker threads too) are what it costs, and do not grow when other processes share the cores.
+Robots that share one process run one after another, so each robot's stages still hold only its own work.
 """
 
 from __future__ import annotations
@@ -17,21 +21,30 @@ from enum import Enum
 class StageClock:
     def __init__(self) -> None:
         self.seconds: Counter[str] = Counter()
-        self._open: list[list[float]] = []  # per open stage: [start, seconds of stages inside it]
+        self.cpu_seconds: Counter[str] = Counter()
+        # per open stage: [wall start, wall seconds of stages inside it, CPU start, CPU seconds inside]
+        self._open: list[list[float]] = []
 
     @contextmanager
     def stage(self, name: str | Enum) -> Iterator[None]:
         name = name.value if isinstance(name, Enum) else name
-        entry = [time.perf_counter(), 0.0]
+        entry = [time.perf_counter(), 0.0, time.process_time(), 0.0]
         self._open.append(entry)
         try:
             yield
         finally:
             self._open.pop()
-            elapsed = time.perf_counter() - entry[0]
+            elapsed, cpu = time.perf_counter() - entry[0], time.process_time() - entry[2]
             self.seconds[name] += elapsed - entry[1]
+            self.cpu_seconds[name] += cpu - entry[3]
             if self._open:
                 self._open[-1][1] += elapsed
+                self._open[-1][3] += cpu
 
     def as_dict(self) -> dict[str, float]:
+        """Wall seconds per stage."""
         return dict(self.seconds)
+
+    def cpu_dict(self) -> dict[str, float]:
+        """CPU seconds per stage."""
+        return dict(self.cpu_seconds)

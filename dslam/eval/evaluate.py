@@ -24,15 +24,20 @@ from dslam.results.records import RobotResult, Run, Stage
 log = logging.getLogger(__name__)
 
 
-def compute_budget(stages_s: dict, duration_s: float) -> dict:
+def _compute(stages_s: dict) -> float:
+    """Seconds of every stage but ``scans`` (reading or simulating the scan: the dataset's cost)."""
+    return sum(v for k, v in stages_s.items() if k != Stage.SCANS.value)
+
+
+def compute_budget(stages_s: dict, duration_s: float, stages_cpu_s: dict | None = None) -> dict:
     """A robot's cost against KISS-ICP alone on the same scans in the same run, and against real time.
 
-    ``stages_s`` holds the seconds of each stage; ``scans`` (reading or simulating the scan) is the
-    dataset's cost, not the robot's, and is left out of the compute time."""
-    compute = sum(v for k, v in stages_s.items() if k != Stage.SCANS.value)
-    odometry = stages_s.get(Stage.ODOMETRY.value, 0.0)
+    ``stages_s`` holds the wall seconds of each stage, ``stages_cpu_s`` the CPU seconds (``compute_cpu_s``
+    is None without them: a run written before they were kept)."""
+    compute, odometry = _compute(stages_s), stages_s.get(Stage.ODOMETRY.value, 0.0)
     return {"compute_s": compute, "odometry_s": odometry, "vs_odometry": compute / max(odometry, 1e-9),
-            "data_s": duration_s, "real_time_factor": duration_s / max(compute, 1e-9)}
+            "data_s": duration_s, "real_time_factor": duration_s / max(compute, 1e-9),
+            "compute_cpu_s": _compute(stages_cpu_s) if stages_cpu_s else None}
 
 
 def robot_entry(r: RobotResult) -> dict:
@@ -42,7 +47,7 @@ def robot_entry(r: RobotResult) -> dict:
     duration = float(r.times[-1] - r.times[0]) if len(r.times) else 0.0
     entry["timing"] = {"wall_s": sum(stages.values()), "stages_s": stages,
                        "odometry_hz": entry["frames"] / max(stages.get(Stage.ODOMETRY.value, 0.0), 1e-9),
-                       **compute_budget(stages, duration)}
+                       **compute_budget(stages, duration, r.stages_cpu_s)}
     entry["in_shared_frame"] = r.in_shared_frame
     if r.extra:
         entry["net"] = r.extra

@@ -132,6 +132,7 @@ class RobotResult:
     loops: LoopsResult | None = None
     map: MapResult | None = None
     extra: dict = field(default_factory=dict)  # what only some runs have (a networked robot's bus counts)
+    stages_cpu_s: dict[str, float] = field(default_factory=dict)  # exclusive CPU seconds per Stage value
 
     @property
     def in_shared_frame(self) -> bool:

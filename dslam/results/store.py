@@ -134,7 +134,8 @@ def write_robot(folder: str | Path, r: RobotResult) -> Path:
          est_ids=np.array(est_ids, np.int64),
          est_T=np.array([r.estimate[k] for k in est_ids]).reshape(-1, 4, 4))
     meta = {"name": r.name, "reference": r.reference, "T_reference_own": to_json(r.T_reference_own),
-            "counters": r.counters, "stages_s": r.stages_s, "submap_bytes": r.submap_bytes, "extra": r.extra,
+            "counters": r.counters, "stages_s": r.stages_s, "stages_cpu_s": r.stages_cpu_s,
+            "submap_bytes": r.submap_bytes, "extra": r.extra,
             "parts": {"backend": r.backend is not None, "loops": r.loops is not None,
                       "map": r.map is not None}}
     if r.backend is not None:
@@ -176,7 +177,8 @@ def _read_robot(d: Path) -> RobotResult:
     kf = Keyframes(z["kf_ids"], z["kf_frame_index"], z["kf_t"], z["kf_T"], z["kf_has_gnss"])
     r = RobotResult(meta["name"], meta["reference"], z["times"], z["odometry"], z["corrected"], kf,
                     {int(k): T for k, T in zip(z["est_ids"], z["est_T"])}, from_json(meta["T_reference_own"]),
-                    meta["counters"], meta["stages_s"], meta["submap_bytes"], extra=meta["extra"])
+                    meta["counters"], meta["stages_s"], meta["submap_bytes"], extra=meta["extra"],
+                    stages_cpu_s=meta.get("stages_cpu_s", {}))  # absent before issue 16
     if meta["parts"]["backend"]:
         b = meta["backend"]
         r.backend = BackendResult(b["kind"], b["step_ms"], b["step_keyframes"],

@@ -50,4 +50,4 @@ def robot_result(robot, extra: dict) -> RobotResult:
                        robot.corrected_poses(), _keyframes(kfs), robot.backend.trajectory(),
                        robot.T_reference_own(), counters, robot.clock.as_dict(),
                        {k: list(v) for k, v in robot.publisher.submap_bytes.items()}, backend, loops,
-                       _map(robot.map), extra)
+                       _map(robot.map), extra, robot.clock.cpu_dict())
