@@ -19,6 +19,7 @@ from dslam.eval.loops import evaluate_loops
 from dslam.eval.map_summary import map_summary
 from dslam.eval.metrics import evaluate_trajectory
 from dslam.eval.recall import pcm_outlier_test, pr_data, recall_offline
+from dslam.eval.team_records import loop_counts
 from dslam.results.records import RobotResult, Run, Stage
 
 log = logging.getLogger(__name__)
@@ -96,4 +97,6 @@ def evaluate(run: Run, cfg, world=None) -> dict:
         if cfg.eval.pr_data:
             loops["pr"] = pr_data(run, base=cfg.loops)
         summary["loops"] = loops
+    elif cfg.loops.enabled:
+        summary["loops"] = loop_counts(run)
     return summary

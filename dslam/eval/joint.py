@@ -19,20 +19,19 @@ def _rmse(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def shared_frame_tracks(run: Run) -> tuple[dict, dict, dict]:
-    """(estimates, odometry, ground truth) per robot in the reference frame, for robots that have one."""
-    truth = run.truth
-    ref = run.reference
-    if ref not in truth:
-        return {}, {}, {}
-    T_ref_world = inv(truth[ref].T_world_start)
+    """(estimates, odometry, ground truth) per robot in the reference frame: the first two for every robot
+    that joined the shared frame, ground truth for those of them whose truth is known, with the reference
+    robot's (no truth is needed to place a robot: that is the robots' own work)."""
+    truth, ref = run.truth, run.reference
     est, odo, gt = {}, {}, {}
     for r in run.robots.values():
         T = r.T_reference_own
-        if T is None or r.name not in truth:
+        if T is None:
             continue
         est[r.name] = T[None] @ r.corrected
         odo[r.name] = T[None] @ r.odometry
-        gt[r.name] = T_ref_world[None] @ truth[r.name].gt_world
+        if r.name in truth and ref in truth:
+            gt[r.name] = inv(truth[ref].T_world_start)[None] @ truth[r.name].gt_world
     return est, odo, gt
 
 
@@ -44,10 +43,12 @@ def joint_rmse(tracks: dict[str, np.ndarray], gt: dict[str, np.ndarray]) -> dict
 
 
 def joint_ate(run: Run) -> dict:
+    """``summary.json`` -> ``joint``: the robots in the shared frame, and the joint ATE of those with
+    ground truth (``backend``, and ``odometry`` placed with the same frame transforms)."""
     est, odo, gt = shared_frame_tracks(run)
     out = {"reference": run.reference, "robots_in_shared_frame": sorted(est)}
-    if not est:
+    if not gt:
         return out
     for label, tracks in (("backend", est), ("odometry", odo)):
-        out[label] = joint_rmse(tracks, gt)
+        out[label] = joint_rmse({n: tracks[n] for n in gt}, gt)
     return out

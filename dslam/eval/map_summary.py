@@ -42,9 +42,9 @@ def world_from_shared(run: Run) -> np.ndarray | None:
         return None
     T_world_start = run.truth[ref].T_world_start
     est, _, gt = shared_frame_tracks(run)
-    if not est:
+    if not gt:
         return T_world_start
-    names = sorted(est)
+    names = sorted(gt)
     A = align_xyz_yaw(np.concatenate([est[n][:, :3, 3] for n in names]),
                       np.concatenate([gt[n][:, :3, 3] for n in names]))
     return T_world_start @ A

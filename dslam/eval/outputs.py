@@ -3,6 +3,8 @@ evo), map exports, plots and ``summary.md`` (every file: docs/outputs.md)."""
 
 from __future__ import annotations
 
+import csv
+import json
 from pathlib import Path
 
 import numpy as np
@@ -12,13 +14,21 @@ from dslam.eval.joint import shared_frame_tracks
 from dslam.eval.map_summary import write_map_exports
 from dslam.eval.plots import plot_map_growth, plot_shared, plot_step_times, plot_trajectories
 from dslam.eval.summary import robots_table, team_table
+from dslam.eval.team_records import LOOP_COLUMNS, accepted_loops, frames_record
 from dslam.eval.trajectory_io import write_trajectory
 from dslam.results.records import Run
 
 
 def write_exports(out: Path, run: Run, maps: bool = True) -> None:
-    """Trajectories (own frame; ground truth and the shared frame where known) and map files: written
-    before evaluation, so a failing evaluation loses none of them."""
+    """Trajectories (own frame, the shared frame; ground truth where known), ``frames.json``, ``loops.csv``
+    and map files: none needs ground truth, and all are written before evaluation, so a failing evaluation
+    loses none of them."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "frames.json").write_text(json.dumps(frames_record(run), indent=1))
+    with open(out / "loops.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=LOOP_COLUMNS)
+        w.writeheader()
+        w.writerows(accepted_loops(run))
     traj = out / "trajectories"
     for name, r in run.robots.items():
         write_trajectory(traj / f"{name}_est", r.corrected, r.times)
@@ -27,7 +37,8 @@ def write_exports(out: Path, run: Run, maps: bool = True) -> None:
     est_s, _, gt_s = shared_frame_tracks(run)
     for name in est_s:  # the robots in the shared frame (the reference robot's odometry frame)
         write_trajectory(traj / f"{name}_shared_est", est_s[name], run.robots[name].times)
-        write_trajectory(traj / f"{name}_shared_gt", gt_s[name], run.robots[name].times)
+        if name in gt_s:
+            write_trajectory(traj / f"{name}_shared_gt", gt_s[name], run.robots[name].times)
     if maps:
         write_map_exports(out, run)
 

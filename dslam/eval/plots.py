@@ -36,7 +36,9 @@ def _save(fig, path: Path) -> Path:
 
 def plot_trajectories(path: str | Path, tracks: dict[str, tuple[np.ndarray, np.ndarray | None]],
                       title: str) -> Path:
-    """Top view (x-y) of each robot's estimate (already aligned) and its ground truth, one panel each."""
+    """Top view (x-y) of each robot's estimate and its ground truth, one panel each: with a truth the estimate
+    comes SE(3)-aligned to it, without one it is in the robot's own odometry frame, and the legend says
+    which."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     n = len(tracks)
@@ -44,7 +46,8 @@ def plot_trajectories(path: str | Path, tracks: dict[str, tuple[np.ndarray, np.n
     for ax, (name, (est, gt)) in zip(axes[0], tracks.items()):
         if gt is not None:
             ax.plot(gt[:, 0, 3], gt[:, 1, 3], "k-", lw=1.5, label="ground truth")
-        ax.plot(est[:, 0, 3], est[:, 1, 3], "-", color="tab:red", lw=1.0, label="estimate (SE(3)-aligned)")
+        label = "estimate (SE(3)-aligned)" if gt is not None else "estimate (own frame, no ground truth)"
+        ax.plot(est[:, 0, 3], est[:, 1, 3], "-", color="tab:red", lw=1.0, label=label)
         ax.plot(est[0, 0, 3], est[0, 1, 3], "go", label="start")
         _top_view(ax, name)
     fig.suptitle(title)
@@ -55,15 +58,19 @@ def plot_trajectories(path: str | Path, tracks: dict[str, tuple[np.ndarray, np.n
 
 
 def plot_shared(path: str | Path, est: dict[str, np.ndarray], gt: dict[str, np.ndarray], title: str) -> Path:
-    """All robots in the shared frame over their ground truth, in one panel (no alignment applied)."""
+    """All robots in the shared frame, over their ground truth where known (``gt`` may lack robots, or be
+    empty), in one panel (no alignment applied)."""
     path, fig, ax = _figure(path, (8, 8))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for k, name in enumerate(sorted(est)):
         c = colours[k % len(colours)]
-        ax.plot(gt[name][:, 0, 3], gt[name][:, 1, 3], "-", color="k", lw=2.0, alpha=0.35)
+        if name in gt:
+            ax.plot(gt[name][:, 0, 3], gt[name][:, 1, 3], "-", color="k", lw=2.0, alpha=0.35)
         ax.plot(est[name][:, 0, 3], est[name][:, 1, 3], "-", color=c, lw=1.0, label=f"{name} estimate")
-    ax.plot([], [], "-", color="k", alpha=0.35, lw=2.0, label="ground truth")
-    _top_view(ax, title)
+        ax.plot(est[name][0, 0, 3], est[name][0, 1, 3], "o", color=c, ms=4)
+    if gt:
+        ax.plot([], [], "-", color="k", alpha=0.35, lw=2.0, label="ground truth")
+    _top_view(ax, title if gt else f"{title} (no ground truth)")
     return _save(fig, path)
 
 

@@ -34,6 +34,7 @@ class FrameChain:
     def __init__(self, name: str, reference: str):
         self.name, self.reference = name, reference
         self.peers: dict[str, SharedFrame] = {}  # the latest shared frame each peer sent
+        self.via: str | None = None  # the robot of the first link of the latest chain resolved
 
     def on_peer_frame(self, peer: str, frame: SharedFrame | None) -> None:
         """The shared frame in a header from ``peer``: ignored unless it is of our reference robot, and
@@ -52,12 +53,12 @@ class FrameChain:
             return SharedFrame(self.reference, np.eye(4), 0)
         T_own_ref = frame_transform(self.reference)
         if T_own_ref is not None:
+            self.via = self.reference
             return SharedFrame(self.reference, inv(T_own_ref), 1)
-        best = None
         for peer in sorted(self.peers, key=lambda p: (self.peers[p].hops, p)):
             T_own_peer = frame_transform(peer)
             if T_own_peer is not None:
                 f = self.peers[peer]
-                best = SharedFrame(self.reference, f.T_reference_odom @ inv(T_own_peer), f.hops + 1)
-                break
-        return best
+                self.via = peer
+                return SharedFrame(self.reference, f.T_reference_odom @ inv(T_own_peer), f.hops + 1)
+        return None
