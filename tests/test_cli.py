@@ -117,3 +117,43 @@ def test_merge_grids_writes_the_merged_map_and_the_transform(tmp_path):
     (tmp_path / "c.txt").write_text("0 0\n0\n")
     r = runner.invoke(app, ["merge-grids", str(tmp_path / "a.txt"), str(tmp_path / "c.txt")])
     assert r.exit_code == 2 and "different lengths" in r.output
+
+
+def test_merge_grids_out_takes_a_folder_and_refuses_other_files(tmp_path):
+    from tests.helpers import room_grid
+
+    code = {0: 127, 1: 255, 2: 0}
+    a = tmp_path / "a.txt"
+    a.write_text("\n".join(" ".join(str(code[int(v)]) for v in row) for row in room_grid(seed=3).cells))
+    for folder in (tmp_path / "existing", tmp_path / "new"):
+        if folder.name == "existing":
+            folder.mkdir()
+        r = runner.invoke(app, ["merge-grids", str(a), str(a), "--method", "smm", "--out", str(folder)])
+        assert r.exit_code == 0, r.output
+        assert (folder / "merged.png").stat().st_size > 500 and (folder / "merged.json").exists()
+    r = runner.invoke(app, ["merge-grids", str(a), str(a), "--out", str(tmp_path / "m.jpg")])
+    assert r.exit_code == 2 and "a .png, or give a folder" in r.output and "Traceback" not in r.output
+
+
+@pytest.mark.parametrize("argv, expected", [
+    (["run", "/nonexistent/c.yaml"], "cannot read config /nonexistent/c.yaml"),
+    (["eval", "/", "--gt", "r0=x"], "is not a results folder"),
+])
+def test_the_entry_point_turns_every_error_into_one_line_and_status_2(argv, expected, monkeypatch, capsys):
+    import dslam.cli.main as cli
+
+    monkeypatch.setattr("sys.argv", ["dslam", *argv])
+    with pytest.raises(SystemExit) as e:
+        cli.main()
+    out = capsys.readouterr().out
+    assert e.value.code == 2 and expected in out and len(out.strip().splitlines()) == 1, out
+
+    def bug(**_):
+        raise KeyError("oops")
+
+    monkeypatch.setattr(cli, "app", bug)
+    monkeypatch.delenv("DSLAM_DEBUG", raising=False)
+    with pytest.raises(SystemExit) as e:
+        cli.main()
+    out = capsys.readouterr().out
+    assert e.value.code == 2 and "unexpected KeyError" in out and "Traceback" not in out

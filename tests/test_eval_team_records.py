@@ -5,31 +5,6 @@ the loops and the tables' loop counts (issue 17, point 1)."""
 import csv
 import json
 
-import pytest
-import yaml
-from typer.testing import CliRunner
-
-from dslam.cli.main import app
-from dslam.datasets.export import export_kitti
-from tests.helpers import tiny_sim
-
-# the robots share a stretch of street
-ROBOTS = [{"name": "r0", "start": 0, "stop": 70}, {"name": "r1", "start": 35, "stop": 105}]
-
-
-@pytest.fixture(scope="module")
-def no_truth_run(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("no_truth")
-    seq = export_kitti(tiny_sim(), tmp / "seq", 0, 105)
-    (seq / "poses.txt").unlink()  # a recording: scans and times, no ground truth
-    cfg = tmp / "real.yaml"
-    cfg.write_text(yaml.safe_dump({"name": "real", "dataset": {"kind": "kitti", "kitti": {"root": str(seq)}},
-                                   "robots": ROBOTS}))
-    out = tmp / "out"
-    r = CliRunner().invoke(app, ["run", str(cfg), "--out", str(out)])
-    assert r.exit_code == 0, r.output
-    return out, r.output
-
 
 def test_every_robot_that_joined_is_written_in_the_shared_frame(no_truth_run):
     out, _ = no_truth_run

@@ -153,3 +153,21 @@ def test_a_team_with_no_result_still_writes_its_summary(tmp_path):
     assert list(s["robots"]) == ["r0", "r1"] and s["robots"]["r1"]["error"].startswith("no result")
     assert json.loads((tmp_path / "out" / "summary.json").read_text())["exit_codes"]["r0"] == 1
     assert "r1" in (tmp_path / "out" / "summary.md").read_text()
+
+
+def test_a_team_on_one_machine_makes_a_key_when_none_is_set(caplog):
+    from dslam.config.schema import AuthConfig
+    from dslam.net.launcher import team_environment
+
+    overrides: list[str] = []
+    env = team_environment(AuthConfig(), {"PATH": "/bin"}, overrides)
+    assert len(env["DSLAM_TEAM_KEY"]) == 32
+    assert "made one for this team" in caplog.text and overrides == []
+    other = team_environment(AuthConfig(), {"PATH": "/bin"}, [])
+    assert other["DSLAM_TEAM_KEY"] != env["DSLAM_TEAM_KEY"]  # made afresh, never a fixed default
+    # a key the user set, in the config or the environment, is used as it is
+    assert team_environment(AuthConfig(key="k" * 16), {"PATH": "/bin"}, []) == {"PATH": "/bin"}
+    assert team_environment(AuthConfig(), {"DSLAM_TEAM_KEY": "x" * 16}, []) == {"DSLAM_TEAM_KEY": "x" * 16}
+    named: list[str] = []
+    env = team_environment(AuthConfig(key_env=""), {}, named)
+    assert named == ["comm.auth.key_env=DSLAM_TEAM_KEY"] and len(env["DSLAM_TEAM_KEY"]) == 32

@@ -22,7 +22,7 @@ from rich.logging import RichHandler  # noqa: E402
 from dslam.core.errors import DslamError  # noqa: E402
 
 app = typer.Typer(help="dslam: distributed multi-robot LiDAR SLAM on GTSAM factor graphs.",
-                  no_args_is_help=True)
+                  no_args_is_help=True, pretty_exceptions_enable=False)
 sim_app = typer.Typer(help="The LiDAR simulator: export frames, benchmark rendering.", no_args_is_help=True)
 app.add_typer(sim_app, name="sim")
 console = Console()
@@ -36,7 +36,7 @@ def _logging(verbose: bool) -> None:
 
 
 def _fail(e: Exception) -> None:
-    console.print(f"[bold red]error:[/] {e}")
+    console.print(f"[bold red]error:[/] {e}", soft_wrap=True, markup=True, highlight=False)  # one line
     raise typer.Exit(2)
 
 
@@ -63,6 +63,27 @@ def run(
     console.print(team_table(summary), soft_wrap=True)
     console.print(f"results written to [bold]{out.resolve()}[/] "
                   "(summary.json, summary.md, plots/, trajectories/)")
+
+
+@app.command("eval")
+def eval_cmd(
+    results: Path = typer.Argument(..., help="a results folder of dslam run or dslam robot"),
+    gt: list[str] = typer.Option(..., "--gt", help="ROBOT=FILE: a robot's ground truth, KITTI or TUM, one "
+                                 "pose per frame, all files in one world frame (repeatable)"),
+    plots: bool = typer.Option(True, help="redraw the plots"),
+) -> None:
+    """Evaluate a finished results folder against ground truth that came later or from elsewhere."""
+    _logging(False)
+    from dslam.eval.folder import evaluate_folder, parse_gt
+    from dslam.eval.summary import robots_table, team_table
+
+    try:
+        summary = evaluate_folder(results, parse_gt(gt), plots)
+    except DslamError as e:
+        _fail(e)
+    console.print(robots_table(summary), soft_wrap=True)
+    console.print(team_table(summary), soft_wrap=True)
+    console.print(f"evaluation written to [bold]{results.resolve()}[/] (summary.json, summary.md, plots/)")
 
 
 @app.command()
@@ -209,7 +230,8 @@ def merge_grids(
     method: str = typer.Option("smm+hill", help="smm, smm+aco|pso|hill|annealing|random_walk|brute, "
                                                 "or a search alone"),
     out: Path = typer.Option(Path("merged.png"), "--out", "-o",
-                             help="merged map (PNG); the transform goes beside it"),
+                             help="merged map: a .png (the transform goes beside it as .json) or a "
+                                  "folder (merged.png and merged.json in it)"),
     resolution: float = typer.Option(0.05, help="metres per cell of text grids"),
 ) -> None:
     """Estimate the transform between two occupancy grids and write the merged map (TBM conjunction)."""
@@ -223,5 +245,21 @@ def merge_grids(
     console.print(report)
 
 
+def main() -> None:
+    """The ``dslam`` entry point: every error is one line and exit status 2, never a traceback (an input
+    problem names itself; anything else says what it was; ``DSLAM_DEBUG=1`` shows the traceback)."""
+    try:
+        app(standalone_mode=True)
+    except (DslamError, OSError) as e:
+        console.print(f"[bold red]error:[/] {e}", soft_wrap=True, highlight=False)
+        raise SystemExit(2) from None
+    except Exception as e:  # a bug: still one line, with the way to see more
+        if os.environ.get("DSLAM_DEBUG"):
+            raise
+        console.print(f"[bold red]error:[/] unexpected {type(e).__name__}: {e} (DSLAM_DEBUG=1 shows the "
+                      "traceback)", soft_wrap=True, highlight=False)
+        raise SystemExit(2) from None
+
+
 if __name__ == "__main__":
-    app()
+    main()

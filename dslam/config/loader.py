@@ -92,7 +92,8 @@ def apply_overrides(tree: dict, overrides: list[str]) -> dict:
         try:
             value = yaml.safe_load(raw) if raw.strip() else ""
         except yaml.YAMLError as e:
-            raise ConfigError(f"override {key}: value {raw!r} is not valid YAML: {e}") from e
+            raise ConfigError(f"override {key}: value {raw!r} is not valid YAML: "
+                              f"{getattr(e, 'problem', None) or str(e).splitlines()[0]}") from e
         node, last = _get_parent(tree, key, create=True)
         node[last] = value
         if _path_key(key):
@@ -127,7 +128,10 @@ def load_config(path: str | Path, overrides: list[str] | None = None) -> DslamCo
     try:
         tree = yaml.safe_load(text)
     except yaml.YAMLError as e:
-        raise ConfigError(f"config {path} is not valid YAML: {e}") from e
+        where = getattr(e, "problem_mark", None)
+        at = f" at line {where.line + 1}, column {where.column + 1}" if where is not None else ""
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise ConfigError(f"config {path} is not valid YAML{at}: {problem}") from e
     if tree is None:
         tree = {}
     if not isinstance(tree, dict):

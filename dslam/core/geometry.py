@@ -96,6 +96,21 @@ def is_rigid(T: np.ndarray, tol: float = 1e-4) -> bool:
     )
 
 
+def orthonormalize(poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The nearest rigid transforms (SVD: the closest rotation in the Frobenius norm) of poses (N, 4, 4)
+    whose rotation blocks are not exactly orthonormal (a file that rounds them to a few decimals), and
+    each pose's deviation ``max |R^T R - I|`` before the repair."""
+    P = np.array(poses, float, copy=True)
+    R = P[:, :3, :3]
+    dev = np.abs(np.swapaxes(R, 1, 2) @ R - np.eye(3)).max(axis=(1, 2))
+    U, _, Vt = np.linalg.svd(R)
+    D = np.ones((len(P), 3))
+    D[:, 2] = np.sign(np.linalg.det(U @ Vt))  # a proper rotation, never a reflection
+    P[:, :3, :3] = (U * D[:, None, :]) @ Vt
+    P[:, 3] = [0.0, 0.0, 0.0, 1.0]
+    return P, dev
+
+
 def skew(v: np.ndarray) -> np.ndarray:
     """3x3 cross-product matrix: ``skew(a) @ b == np.cross(a, b)``."""
     x, y, z = v

@@ -85,8 +85,13 @@ def build_views(cfg) -> tuple[Dataset, list]:
 
 def build_dataset(cfg: DatasetConfig) -> Dataset:
     try:
-        return BUILDERS[cfg.kind](cfg)
+        ds = BUILDERS[cfg.kind](cfg)
     except DataError:
         raise
     except (OSError, ValueError) as e:
         raise DataError(f"cannot build the {cfg.kind.value} dataset: {e}") from e
+    if cfg.gt is not None:  # any loader: ground truth from a file of the user's
+        from dslam.io.trajectory_files import read_trajectory
+
+        ds._gt = read_trajectory(cfg.gt).for_frames(ds.times, f"the {cfg.kind.value} dataset {ds.name}")
+    return ds

@@ -82,6 +82,8 @@ class DatasetConfig(Strict):
     sim: SimSource = SimSource()
     kitti: KittiSource | None = None
     kiss_icp: KissIcpSource | None = None
+    gt: str | None = Field(None, description="ground truth of every frame: a KITTI or TUM trajectory file "
+                           "of LiDAR poses (TUM associated by timestamp); replaces the loader's own")
 
     @model_validator(mode="after")
     def _source_present(self) -> DatasetConfig:
@@ -89,4 +91,7 @@ class DatasetConfig(Strict):
             raise ValueError("dataset.kind is 'kitti' but the dataset.kitti section is missing")
         if self.kind is DatasetKind.KISS_ICP and self.kiss_icp is None:
             raise ValueError("dataset.kind is 'kiss_icp' but the dataset.kiss_icp section is missing")
+        if self.kind is DatasetKind.SIM and self.gt is not None:
+            raise ValueError("dataset.gt: the simulator's ground truth is the trajectory it drives "
+                             "(dataset.sim.trajectory)")
         return self

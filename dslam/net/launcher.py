@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import secrets
 import subprocess
 import sys
 import time
@@ -39,11 +40,26 @@ def robot_command(config: Path, name: str, out: Path, overrides: list[str], k: i
     return args
 
 
+def team_environment(auth, env: dict, overrides: list[str]) -> dict:
+    """The robot processes' environment: ``env``, with a team key made for this team when neither the
+    config (``comm.auth``) nor the environment holds one. On one machine the robots are the launcher's
+    children, so a key handed to them is enough; robots on separate machines still need one they share.
+    May add an override to ``overrides`` (the variable's name, when the config names none)."""
+    if auth.key or env.get(auth.key_env or ""):
+        return env
+    name = auth.key_env or "DSLAM_TEAM_KEY"
+    if not auth.key_env:
+        overrides.append(f"comm.auth.key_env={name}")
+    log.warning("no team key set (comm.auth.key or $%s): made one for this team's processes; robots on "
+                "separate machines need a key they share", name)
+    return {**env, name: secrets.token_hex(16)}
+
+
 def run_team(config: Path, out: Path, overrides: list[str] | None = None) -> dict:
     overrides = list(overrides or [])
     cfg = load_config(config, overrides)
     out.mkdir(parents=True, exist_ok=True)
-    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    env = team_environment(cfg.comm.auth, dict(os.environ, OPENBLAS_NUM_THREADS="1"), overrides)
     procs = {}
     for k, r in enumerate(cfg.robots):
         log_file = open(out / f"{r.name}.log", "w")
