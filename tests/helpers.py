@@ -153,3 +153,47 @@ def circle_keyframes(n: int = 90, radius: float = 40.0, step_m: float = 4.0, z: 
     of its own path)."""
     return [make_T(rot_z(a + np.pi / 2), np.array([radius * np.cos(a), radius * np.sin(a), z]))
             for a in np.arange(n) * step_m / radius]
+
+
+# -- bags --------------------------------------------------------------------------------------------
+def pointcloud2(typestore, points: np.ndarray, t: float, ros1: bool = False):
+    """A ``sensor_msgs/PointCloud2`` of float32 x, y, z points, stamped ``t`` (s)."""
+    T = typestore.types
+    fields = [T["sensor_msgs/msg/PointField"](name=n, offset=4 * k, datatype=7, count=1)
+              for k, n in enumerate("xyz")]
+    stamp = T["builtin_interfaces/msg/Time"](sec=int(t), nanosec=int(round((t % 1) * 1e9)))
+    header = (T["std_msgs/msg/Header"](seq=0, stamp=stamp, frame_id="velodyne") if ros1
+              else T["std_msgs/msg/Header"](stamp=stamp, frame_id="velodyne"))
+    data = np.frombuffer(np.ascontiguousarray(points, np.float32).tobytes(), np.uint8)
+    return T["sensor_msgs/msg/PointCloud2"](header=header, height=1, width=len(points), fields=fields,
+                                            is_bigendian=False, point_step=12, row_step=12 * len(points),
+                                            data=data, is_dense=True)
+
+
+def write_bag(path: Path, scans: list[np.ndarray], times, kind: str = "ros2",
+              topic: str = "/velodyne_points", extra_topic: str | None = None) -> Path:
+    """A bag of ``scans`` on ``topic`` (and the same on ``extra_topic``): ``kind`` ``ros2`` (a rosbag2
+    folder, sqlite3), ``ros1`` (a ``.bag`` file) or ``mcap`` (a rosbag2 folder with MCAP storage; the
+    ``.mcap`` file in it is returned). Written with rosbags."""
+    from rosbags.typesys import Stores, get_typestore
+
+    ros1 = kind == "ros1"
+    ts = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
+    msgtype = "sensor_msgs/msg/PointCloud2"
+    if ros1:
+        from rosbags.rosbag1 import Writer
+
+        writer = Writer(path)
+    else:
+        from rosbags.rosbag2 import StoragePlugin, Writer
+
+        plugin = StoragePlugin.MCAP if kind == "mcap" else StoragePlugin.SQLITE3
+        writer = Writer(path, version=9, storage_plugin=plugin)
+    with writer:
+        conns = [writer.add_connection(t, msgtype, typestore=ts) for t in (topic, extra_topic) if t]
+        for pts, t in zip(scans, times):
+            msg = pointcloud2(ts, pts, float(t), ros1)
+            raw = ts.serialize_ros1(msg, msgtype) if ros1 else ts.serialize_cdr(msg, msgtype)
+            for c in conns:
+                writer.write(c, int(round(float(t) * 1e9)), raw)
+    return next(Path(path).glob("*.mcap")) if kind == "mcap" else Path(path)

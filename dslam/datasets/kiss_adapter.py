@@ -2,18 +2,21 @@
 mulran, ...) through dslam's :class:`Dataset` interface.
 
 kiss-icp's loaders return ``(points, timestamps)`` per index and, for some, ``gt_poses``. They carry no
-common clock, so frame times come from ``rate_hz`` unless the loader exposes ``timestamps``.
+common clock, so frame times come from ``rate_hz`` unless the loader exposes ``timestamps``; bags and MCAP
+files give their messages' times, and are read by index through :mod:`dslam.datasets.bags`.
 """
 
 from __future__ import annotations
 
 import logging
+import weakref
 from pathlib import Path
 
 import numpy as np
 
 from dslam.core.errors import DataError
 from dslam.core.frame import Frame
+from dslam.datasets import bags
 from dslam.datasets.base import Dataset, sanitize_points
 
 log = logging.getLogger(__name__)
@@ -34,21 +37,30 @@ class KissIcpDataset(Dataset):
         if loader not in kiss_loader_names():
             raise DataError(f"unknown kiss-icp dataloader {loader!r}; "
                             f"available: {', '.join(kiss_loader_names())}")
+        bag = loader in bags.BAG_LOADERS
+        if bag:
+            kwargs["topic"] = bags.preflight(loader, path, kwargs.get("topic"))
         try:
             self._inner = dataset_factory(dataloader=loader, data_dir=Path(path), **kwargs)
         except (OSError, ValueError, KeyError, IndexError, AssertionError) as e:
             raise DataError(f"kiss-icp {loader} loader could not open {path}: {e}") from e
+        except SystemExit as e:  # kiss-icp's loaders exit on what they cannot read
+            raise DataError(f"kiss-icp {loader} loader could not open {path} (it exited: {e.code})") from e
         self.name = f"kiss_icp:{loader}"
         n = len(self._inner)
-        stamps = getattr(self._inner, "timestamps", None)
+        stamps = bags.message_times(self._inner, loader) if bag else getattr(self._inner, "timestamps", None)
         self._times = (np.asarray(stamps, float) if stamps is not None and len(stamps) == n
                        else np.arange(n) / rate_hz)
+        self._read = self._inner
+        if bag:
+            self._read = bags.ForwardCursor(self._inner, f"{self.name} {path}")
+            weakref.finalize(self, self._read.close)  # before the loader closes its bag
         gt = getattr(self._inner, "gt_poses", None)
         self._gt = np.asarray(gt) if gt is not None and len(gt) == n else None
 
     def frame(self, i: int) -> Frame:
         i = self.check_index(i)
-        item = self._inner[i]
+        item = self._read[i]
         points, stamps = item if isinstance(item, tuple) else (item, np.zeros(0))
         points = np.asarray(points)
         stamps = np.asarray(stamps, float).ravel()
