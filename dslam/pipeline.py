@@ -24,13 +24,16 @@ from dslam.eval.summary import write_summary
 from dslam.results import Stage, Truth, read_run, write_messages, write_robot, write_run_info, write_truth
 from dslam.results.store import ROBOTS, TRUTH
 from dslam.team import Team
+from dslam.viz.live import NullObserver
 
 log = logging.getLogger(__name__)
 
 
 class Pipeline:
-    def __init__(self, cfg: DslamConfig, out_dir: str | Path, progress: Progress = NullProgress()):
+    def __init__(self, cfg: DslamConfig, out_dir: str | Path, progress: Progress = NullProgress(),
+                 observer: NullObserver | None = None):
         self.cfg, self.out, self.progress = cfg, Path(out_dir), progress
+        self.observer = observer or NullObserver()  # a viewer recording the run (dslam run --rerun)
         self.summary: dict = {"dslam_version": __version__, "config": cfg.name, "robots": {}, "timing": {}}
         self.views: list[RobotView] = []
 
@@ -69,7 +72,7 @@ class Pipeline:
 
     # 3. the robots, time-aligned on one bus
     def _team(self) -> None:
-        self.team = Team(self.cfg, self.views)
+        self.team = Team(self.cfg, self.views, observer=self.observer)
         t0 = time.perf_counter()
         self.team.run(self.progress)
         self.summary["timing"]["team_s"] = time.perf_counter() - t0
@@ -88,6 +91,7 @@ class Pipeline:
                                   "dataset": self.summary["dataset"]})
         self.run_result = read_run(self.out)
         write_exports(self.out, self.run_result, maps=self.cfg.mapping.enabled)
+        self.observer.on_results(self.run_result, self.out)
 
     # 5. evaluation, from the results folder alone
     def _evaluate(self) -> None:

@@ -14,11 +14,14 @@ from dslam.config.schema import DslamConfig
 from dslam.core.progress import NullProgress, Progress
 from dslam.datasets.split import RobotView
 from dslam.robot import Robot
+from dslam.viz.live import NullObserver
 
 
 class Team:
-    def __init__(self, cfg: DslamConfig, views: list[RobotView], bus: Bus | None = None):
+    def __init__(self, cfg: DslamConfig, views: list[RobotView], bus: Bus | None = None,
+                 observer: NullObserver | None = None):
         self.views = views
+        self.observer = observer or NullObserver()  # a viewer watching the robots from outside
         self.bus = bus if bus is not None else InProcessBus(cfg.comm.bus)
         self.robots = [Robot(v.spec.name, cfg, self.bus) for v in views]
         self.scan_s = [0.0] * len(views)
@@ -32,6 +35,7 @@ class Team:
                 frame = self.views[k].frame(i)
                 self.scan_s[k] += time.perf_counter() - t0
                 self.robots[k].step(frame)
+                self.observer.after_step(self.robots, k, t)
                 bar.advance()
         flush = getattr(self.bus, "flush", None)
         if flush is not None:

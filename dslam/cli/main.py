@@ -46,6 +46,8 @@ def run(
     out: Path = typer.Option(Path("results"), "--out", "-o", help="results folder"),
     set_: list[str] | None = SetOpt,
     verbose: bool = typer.Option(False, "--verbose", "-v"),
+    rerun: Path | None = typer.Option(None, "--rerun", help="record the run for rerun into this .rrd file "
+                                      "(needs the viewer extra)"),
 ) -> None:
     """Run a config end to end and write the results folder (config.yaml, summary.json, plots)."""
     _logging(verbose)
@@ -53,10 +55,17 @@ def run(
     from dslam.config import load_config
     from dslam.eval.summary import robots_table, team_table
     from dslam.pipeline import Pipeline
+    from dslam.viz.live import LiveRecorder, NullObserver
 
     try:
         cfg = load_config(config, set_ or [])
-        summary = Pipeline(cfg, out, RichProgress()).run()
+        if rerun is not None:
+            from dslam.viz.rerun_log import recording
+
+            observer = LiveRecorder(recording(rerun))
+        else:
+            observer = NullObserver()
+        summary = Pipeline(cfg, out, RichProgress(), observer).run()
     except DslamError as e:
         _fail(e)
     console.print(robots_table(summary), soft_wrap=True)  # Markdown tables: never re-wrapped
@@ -84,6 +93,30 @@ def eval_cmd(
     console.print(robots_table(summary), soft_wrap=True)
     console.print(team_table(summary), soft_wrap=True)
     console.print(f"evaluation written to [bold]{results.resolve()}[/] (summary.json, summary.md, plots/)")
+
+
+@app.command("view")
+def view_cmd(
+    results: Path = typer.Argument(..., help="a results folder"),
+    out: Path | None = typer.Option(None, "--out", "-o", help="save the recording here (.rrd); default "
+                                    "RESULTS/view.rrd"),
+    spawn: bool = typer.Option(True, help="open the rerun viewer on it"),
+    submap_every: int = typer.Option(5, min=1, help="draw every n-th keyframe's submap"),
+) -> None:
+    """Show a results folder in rerun: trajectories in the shared frame, map, loops, submaps, over time."""
+    _logging(False)
+    from dslam.results import read_run
+    from dslam.viz.rerun_log import finish, log_run, read_maps, recording
+
+    try:
+        run = read_run(results)
+        path = out or results / "view.rrd"
+        rec = recording(path, spawn=spawn)
+        log_run(rec, run, read_maps(results), submap_every)
+        finish(rec)
+    except DslamError as e:
+        _fail(e)
+    console.print(f"recording written to [bold]{path.resolve()}[/]")
 
 
 @app.command()

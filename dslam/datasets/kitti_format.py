@@ -19,13 +19,12 @@ from pathlib import Path
 import numpy as np
 
 from dslam.core.errors import DataError
-from dslam.core.geometry import inv, orthonormalize
+from dslam.core.geometry import inv
+from dslam.io.trajectory_files import read_kitti
 
 log = logging.getLogger(__name__)
 
 POINT_BYTES = 16
-#: a pose file's rotations further than this from orthonormal are repaired with a warning (below: silently)
-ROTATION_TOLERANCE = 1e-3
 
 
 def read_bin(path: str | Path) -> np.ndarray:
@@ -110,39 +109,8 @@ def read_calib(path: str | Path) -> dict[str, np.ndarray]:
 
 def read_poses(path: str | Path) -> np.ndarray:
     """Poses (N, 4, 4) of a KITTI poses file (12 numbers a line), each rotation made orthonormal
-    (:func:`repaired`)."""
-    path = Path(path)
-    rows = _read_rows(path, "poses")
-    if not rows:
-        raise DataError(f"poses file {path} is empty")
-    poses = np.tile(np.eye(4), (len(rows), 1, 1))
-    for n, line in enumerate(rows, 1):
-        try:
-            vals = np.array([float(v) for v in line.split()])
-        except ValueError as e:
-            raise DataError(f"poses file {path} line {n}: {e}") from e
-        if vals.size != 12 or not np.all(np.isfinite(vals)):
-            raise DataError(f"poses file {path} line {n}: expected 12 finite numbers, got {vals.size}")
-        poses[n - 1, :3, :4] = vals.reshape(3, 4)
-    return repaired(poses, path)
-
-
-def repaired(poses: np.ndarray, path: str | Path) -> np.ndarray:
-    """Poses read from ``path`` with their rotations replaced by the nearest orthonormal ones: files that
-    give rotations to a few decimals are common, and evo rejects a rotation that is not one. Past
-    :data:`ROTATION_TOLERANCE` the repair is logged with the worst line; a degenerate rotation (a zero
-    row, a reflection) is an error."""
-    P, dev = orthonormalize(poses)
-    det = np.linalg.det(poses[:, :3, :3])
-    bad = np.flatnonzero(~(det > 0.5))
-    if len(bad):
-        raise DataError(f"poses file {path} line {bad[0] + 1}: not a rotation "
-                        f"(determinant {det[bad[0]]:.3g})")
-    worst = int(np.argmax(dev)) if len(dev) else 0
-    if len(dev) and dev[worst] > ROTATION_TOLERANCE:
-        log.warning("%s: %d rotations are not orthonormal (worst: line %d, off by %.2g); made orthonormal",
-                    path, int((dev > ROTATION_TOLERANCE).sum()), worst + 1, dev[worst])
-    return P
+    (:func:`dslam.io.trajectory_files.read_kitti`)."""
+    return read_kitti(path)
 
 
 def write_poses(path: str | Path, poses: np.ndarray) -> None:

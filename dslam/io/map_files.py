@@ -33,6 +33,15 @@ def write_cloud(path: str | Path, points: np.ndarray) -> Path:
     return path
 
 
+def read_cloud(path: str | Path) -> np.ndarray:
+    """Points (N, 3) float64 of a PLY or PCD file (open3d); a missing or unreadable file is a DataError."""
+    path = Path(path)
+    if not path.is_file():
+        raise DataError(f"point cloud {path} does not exist")
+    pc = o3d.io.read_point_cloud(str(path))
+    return np.asarray(pc.points, np.float64)
+
+
 def write_height_png(path: str | Path, heights: np.ndarray, cell_m: float, title: str = "") -> Path:
     """Top view of a height raster (rows along y, NaN unknown) coloured by height above ground."""
     import matplotlib

@@ -2,12 +2,13 @@
 (``timestamp x y z qx qy qz qw``, evo's format), told apart by the numbers on their first line.
 
 Poses are ``T_world_lidar`` (4x4, metres) in whatever world frame the file uses; rotations are made
-orthonormal on load (:func:`dslam.datasets.kitti_format.repaired`). A malformed file is a
+orthonormal on load (:func:`repaired`). A malformed file is a
 :class:`DataError` naming the file and the line.
 """
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -15,7 +16,12 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from dslam.core.errors import DataError
-from dslam.datasets import kitti_format as kf
+from dslam.core.geometry import orthonormalize
+
+log = logging.getLogger(__name__)
+
+#: a pose file's rotations further than this from orthonormal are repaired with a warning (below: silently)
+ROTATION_TOLERANCE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -73,6 +79,47 @@ def _numbers(path: Path, n: int, fields: list[str], width: int) -> np.ndarray:
     return vals
 
 
+def repaired(poses: np.ndarray, path: str | Path) -> np.ndarray:
+    """Poses read from ``path`` with their rotations replaced by the nearest orthonormal ones: files that
+    give rotations to a few decimals are common, and evo rejects a rotation that is not one. Past
+    :data:`ROTATION_TOLERANCE` the repair is logged with the worst line; a degenerate rotation (a zero
+    row, a reflection) is an error."""
+    P, dev = orthonormalize(poses)
+    det = np.linalg.det(poses[:, :3, :3])
+    bad = np.flatnonzero(~(det > 0.5))
+    if len(bad):
+        raise DataError(f"poses file {path} line {bad[0] + 1}: not a rotation "
+                        f"(determinant {det[bad[0]]:.3g})")
+    worst = int(np.argmax(dev)) if len(dev) else 0
+    if len(dev) and dev[worst] > ROTATION_TOLERANCE:
+        log.warning("%s: %d rotations are not orthonormal (worst: line %d, off by %.2g); made orthonormal",
+                    path, int((dev > ROTATION_TOLERANCE).sum()), worst + 1, dev[worst])
+    return P
+
+
+def read_kitti(path: str | Path) -> np.ndarray:
+    """Poses (N, 4, 4) of a KITTI poses file (12 numbers a line, row-major 3x4), rotations repaired."""
+    path = Path(path)
+    try:
+        rows = [ln for ln in path.read_text().splitlines() if ln.strip()]
+    except OSError as e:
+        raise DataError(f"cannot read poses file {path}: {e.strerror}") from e
+    except UnicodeDecodeError as e:
+        raise DataError(f"poses file {path} is not text") from e
+    if not rows:
+        raise DataError(f"poses file {path} is empty")
+    poses = np.tile(np.eye(4), (len(rows), 1, 1))
+    for n, line in enumerate(rows, 1):
+        try:
+            vals = np.array([float(v) for v in line.split()])
+        except ValueError as e:
+            raise DataError(f"poses file {path} line {n}: {e}") from e
+        if vals.size != 12 or not np.all(np.isfinite(vals)):
+            raise DataError(f"poses file {path} line {n}: expected 12 finite numbers, got {vals.size}")
+        poses[n - 1, :3, :4] = vals.reshape(3, 4)
+    return repaired(poses, path)
+
+
 def read_trajectory(path: str | Path) -> TrajectoryFile:
     """A KITTI or TUM trajectory file (see the module docstring)."""
     path = Path(path)
@@ -81,7 +128,7 @@ def read_trajectory(path: str | Path) -> TrajectoryFile:
         raise DataError(f"trajectory {path} holds no pose")
     width = len(rows[0][1])
     if width == 12:
-        return TrajectoryFile(path, kf.read_poses(path))
+        return TrajectoryFile(path, read_kitti(path))
     if width != 8:
         raise DataError(f"trajectory {path} line {rows[0][0]}: {width} numbers; a KITTI file has 12 a line, "
                         "a TUM file 8 (timestamp x y z qx qy qz qw)")
