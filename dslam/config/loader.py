@@ -22,6 +22,7 @@ PATH_KEYS = (
     "dataset.sim.calib",
     "dataset.sim.times",
     "dataset.kitti.root",
+    "dataset.gt",
     "dataset.kiss_icp.path",
 )
 NOT_PATHS = {"procedural"}
