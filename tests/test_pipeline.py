@@ -32,3 +32,21 @@ def test_the_run_is_evaluated_from_its_results_folder_and_an_old_run_is_not_read
     assert json.loads((out / "summary.json").read_text())["robots"]["solo"]["frames"] == 25
     steps = list(summary["timing"]["steps_s"])
     assert steps.index("write_results") < steps.index("evaluate")  # outputs first, then evaluation
+
+
+def test_a_failing_evaluation_loses_nothing_already_written(tmp_path, monkeypatch):
+    import pytest
+
+    import dslam.pipeline as pipeline
+
+    def broken(*_, **__):
+        raise RuntimeError("evaluation broke")
+
+    monkeypatch.setattr(pipeline, "evaluate", broken)
+    out = tmp_path / "out"
+    with pytest.raises(RuntimeError, match="evaluation broke"):
+        Pipeline(load_config(_config(tmp_path)), out).run()
+    for f in ("config.yaml", "robots/solo/result.json", "trajectories/solo_est.tum", "frames.json",
+              "loops.csv", "truth/solo.npz"):
+        assert (out / f).exists(), f
+    assert read_run(out).robots["solo"].corrected.shape == (25, 4, 4)
