@@ -91,3 +91,65 @@ def test_envelope_round_trip_and_errors():
         open_envelope(b"ABCD" + b"\x00" * 80, KEY)
     with pytest.raises(Oversized):
         open_envelope(b"\x00" * (5 << 20), KEY)
+
+
+# -- hostile and faulty peers (issue 18) ----------------------------------------------------------------
+def _captured(first_seq, n=3):
+    """Sealed data packets of an incarnation of "a" starting at ``first_seq``, as an eavesdropper keeps."""
+    caps = []
+    old = ReliableEndpoint("a", KEY, lambda t, d: caps.append(d), lambda e: None, first_seq=first_seq)
+    for k in range(n):
+        old.send("submap", bytes([k]))
+    return caps
+
+
+def _bounded(peer, limit=10_000):
+    return len(peer.above) + len(peer.holes) < limit
+
+
+def test_a_replayed_packet_of_an_earlier_incarnation_is_dropped_not_walked():
+    old = _captured(1000)
+    wire = Wire()
+    a, b, got = _pair(wire)
+    a.seq = a.first_seq = 1000 + (1 << 30)  # "a" restarted a while later: its numbers continue far above
+    a.first_seq += 1
+    a.send("submap", b"new")
+    wire.flush()
+    b.on_raw(old[1])  # the replay; before: the floor fell a billion numbers and every tick walked them
+    b.tick(now=1e9)
+    assert b.counts["stale"] == 1 and len(got) == 1 and _bounded(b.peers["a"])
+    assert b.peers["a"].missing(256, 100000) == []
+
+
+def test_forged_numbers_from_a_key_holder_keep_the_bookkeeping_bounded():
+    wire = Wire()
+    a, b, got = _pair(wire)
+    a.send("submap", b"x")
+    wire.flush()
+    forged = ReliableEndpoint("a", KEY, lambda t, d: b.on_raw(d), lambda e: None, first_seq=(1 << 64) - 3)
+    forged.send("submap", b"top")  # sequence 2^64 - 2
+    forged.ctl_seq = 1 << 62
+    forged._control(EnvKind.HEARTBEAT, __import__("struct").pack("<QQ", 0, (1 << 64) - 1))  # first = 0
+    b.tick(now=1e9)
+    gaps = b.peers["a"].missing(256, 100000)
+    assert len(gaps) <= 256 and _bounded(b.peers["a"]) and b.counts["stale"] >= 1
+
+
+def test_replayed_and_repeated_nacks_resend_once_within_a_budget():
+    import struct
+
+    sent = []
+    a = ReliableEndpoint("a", KEY, lambda t, d: sent.append(d), lambda e: None,
+                         ReliableParams(resend_per_s=100), first_seq=1000)
+    for k in range(300):
+        a.send("submap", bytes([k % 256]))
+    sent.clear()
+    nacks = []
+    b = ReliableEndpoint("b", KEY, lambda t, d: nacks.append(d), lambda e: None, first_seq=5000)
+    a_seqs = [1001] * 200 + list(range(1001, 1201))  # repeats and 200 distinct numbers
+    b._control(EnvKind.NACK, bytes([1]) + b"a" + struct.pack(f"<{len(a_seqs)}Q", *a_seqs))
+    a.on_raw(nacks[0])
+    a.on_raw(nacks[0])  # the same NACK replayed
+    assert a.counts["replayed"] == 1
+    assert len(sent) == a.counts["resent"] <= 100 and a.counts["resend_over_budget"] > 0
+    assert len(set(sent)) == len(sent)  # each number at most once

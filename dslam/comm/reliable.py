@@ -9,6 +9,13 @@ what it still holds. Out-of-order arrivals are delivered as they come (submaps a
 
 A sender's numbers start from its start time in milliseconds times 2^20, so a restarted robot continues
 above its old numbers; a jump of more than ``max_gap`` is taken as a new incarnation (no NACK storm).
+
+Nothing a peer sends makes the bookkeeping grow without bound (issue 18): a number more than
+``reorder_window`` below a peer's first one is a replay of an older incarnation and is dropped
+(``stale``); the numbers still missing are at most ``reorder_window`` below and ``max_gap`` above what
+was seen, and a NACK lists at most ``max_nack`` of them. Control messages (NACK, HEARTBEAT) carry their
+own increasing number per sender, so a replayed one is dropped (``replayed``); a NACK's numbers are
+resent once each, within a budget of ``resend_per_s`` per requesting peer (``resend_over_budget``).
 """
 
 from __future__ import annotations
@@ -35,37 +42,56 @@ class ReliableParams(BaseModel):
     heartbeat_interval_s: float = Field(1.0, ge=0)
     max_nack: int = Field(256, ge=1, description="sequence numbers asked for in one NACK")
     max_gap: int = Field(100000, ge=1)
+    reorder_window: int = Field(4096, ge=0, description="numbers accepted below a peer's first one")
+    resend_per_s: float = Field(2000.0, gt=0, description="messages resent per second to one peer")
 
 
 @dataclass
 class _Peer:
     floor: int  # every number from `start` to floor has been seen
-    above: set[int] = field(default_factory=set)
+    above: set[int] = field(default_factory=set)  # seen above floor
     announced: int = 0
-    start: int = 0
+    start: int = 0  # the first number seen
+    early: int | None = None  # the incarnation's first number, when a heartbeat put it below `start`
+    holes: set[int] = field(default_factory=set)  # numbers in [early, start) not seen yet
 
-    def begins_at(self, first: int) -> None:
-        """The sender's incarnation began at ``first``: numbers before our first contact are missing."""
-        if first < self.start:
-            self.above |= set(range(self.start, self.floor + 1))
-            self.floor, self.start = first - 1, first
-            while self.floor + 1 in self.above:
-                self.floor += 1
-                self.above.discard(self.floor)
+    def begins_at(self, first: int, window: int) -> bool:
+        """The sender's incarnation began at ``first``: the numbers before our first contact are missing.
+        False (nothing changes) when ``first`` lies more than ``window`` below: an older incarnation."""
+        low = self.start if self.early is None else self.early
+        if first >= low:
+            return True
+        if self.start - first > window:
+            return False
+        self.holes |= set(range(first, low))
+        self.early = first
+        return True
 
     def seen(self, seq: int) -> bool:
-        return self.start <= seq <= self.floor or seq in self.above
+        if seq < self.start:
+            return self.early is not None and seq >= self.early and seq not in self.holes
+        return seq <= self.floor or seq in self.above
 
     def add(self, seq: int) -> None:
+        if seq < self.start:
+            self.holes.discard(seq)
+            return
         self.above.add(seq)
         while self.floor + 1 in self.above:
             self.floor += 1
             self.above.discard(self.floor)
 
-    def missing(self, limit: int) -> list[int]:
-        top = max([self.announced, *self.above]) if (self.above or self.announced) else self.floor
-        out = [s for s in range(self.floor + 1, top + 1) if s not in self.above]
-        return out[:limit]
+    def missing(self, limit: int, span: int) -> list[int]:
+        """Up to ``limit`` numbers not seen, lowest first, at most ``span`` above the floor."""
+        out = sorted(self.holes)[:limit]
+        top = min(max([self.announced, *self.above]) if (self.above or self.announced) else self.floor,
+                  self.floor + span)
+        s = self.floor + 1
+        while s <= top and len(out) < limit:
+            if s not in self.above:
+                out.append(s)
+            s += 1
+        return out
 
 
 def _pack_nack(addressee: str, seqs: list[int]) -> bytes:
@@ -95,6 +121,9 @@ class ReliableEndpoint:
         self.peers: dict[str, _Peer] = {}
         self.counts: Counter[str] = Counter()
         self._last_nack = self._last_beat = 0.0
+        self.ctl_seq = self.seq  # control messages' own numbers, increasing across incarnations too
+        self._ctl_seen: dict[str, int] = {}  # per sender, the last control number taken
+        self._budget: dict[str, tuple[float, float]] = {}  # per requester: (tokens, time of refill)
 
     # -- sending -------------------------------------------------------------------------------------
     def send(self, topic: str, payload: bytes) -> int:
@@ -108,8 +137,9 @@ class ReliableEndpoint:
         return self.seq
 
     def _control(self, kind: EnvKind, payload: bytes) -> None:
-        self.raw_send(CONTROL_TOPIC,
-                      seal(Envelope(kind, self.name, 0, time.time(), CONTROL_TOPIC, payload), self.key))
+        self.ctl_seq += 1
+        self.raw_send(CONTROL_TOPIC, seal(Envelope(kind, self.name, self.ctl_seq, time.time(), CONTROL_TOPIC,
+                                                   payload), self.key))
 
     def tick(self, now: float | None = None) -> None:
         """Ask for gaps and announce our latest number, each at its interval."""
@@ -117,7 +147,7 @@ class ReliableEndpoint:
         if now - self._last_nack >= self.p.nack_interval_s:
             self._last_nack = now
             for sender, peer in self.peers.items():
-                gaps = peer.missing(self.p.max_nack)
+                gaps = peer.missing(self.p.max_nack, self.p.max_gap)
                 if gaps:
                     self._control(EnvKind.NACK, _pack_nack(sender, gaps))
                     self.counts["nack_sent"] += 1
@@ -136,18 +166,24 @@ class ReliableEndpoint:
             return
         if env.sender == self.name:
             return
+        if env.kind is not EnvKind.DATA:
+            if env.seq <= self._ctl_seen.get(env.sender, -1):
+                self.counts["replayed"] += 1
+                return
+            self._ctl_seen[env.sender] = env.seq
         try:
             if env.kind is EnvKind.DATA:
                 self._data(env)
             elif env.kind is EnvKind.NACK:
                 addressee, seqs = _unpack_nack(env.payload)
                 if addressee == self.name:
-                    self._resend(seqs)
+                    self._resend(env.sender, seqs)
             elif env.kind is EnvKind.HEARTBEAT:
                 first, latest = struct.unpack("<QQ", env.payload)
                 peer = self._peer(env.sender, latest)
                 peer.announced = max(peer.announced, latest)
-                peer.begins_at(first)
+                if not peer.begins_at(first, self.p.reorder_window):
+                    self.counts["stale"] += 1
         except (ValueError, IndexError, struct.error, UnicodeDecodeError) as e:
             self.counts["Malformed"] += 1
             log.warning("%s: dropped a control message from %s: %s", self.name, env.sender, e)
@@ -163,27 +199,42 @@ class ReliableEndpoint:
         if peer.seen(env.seq):
             self.counts["duplicate"] += 1
             return
-        if env.seq < peer.start:  # older than our first contact (reordered): it begins earlier
-            peer.begins_at(env.seq)
+        if env.seq < peer.start and not peer.begins_at(env.seq, self.p.reorder_window):
+            self.counts["stale"] += 1  # far older than our first contact: an earlier incarnation's
+            return
         peer.add(env.seq)
         self.counts["delivered"] += 1
         self.deliver(env)
 
-    def _resend(self, seqs: list[int]) -> None:
-        for s in seqs:
+    def _resend(self, requester: str, seqs: list[int]) -> None:
+        """Resend what we hold of ``seqs`` (each once, at most ``max_nack``), within ``requester``'s
+        budget of ``resend_per_s`` (a burst of one second's worth)."""
+        now = time.monotonic()
+        tokens, then = self._budget.get(requester, (self.p.resend_per_s, now))
+        tokens = min(self.p.resend_per_s, tokens + (now - then) * self.p.resend_per_s)
+        for s in sorted(set(seqs))[: self.p.max_nack]:
             kept = self.history.get(s)
-            if kept is not None:
-                self.raw_send(*kept)
-                self.counts["resent"] += 1
+            if kept is None:
+                continue
+            if tokens < 1:
+                self.counts["resend_over_budget"] += 1
+                continue
+            tokens -= 1
+            self.raw_send(*kept)
+            self.counts["resent"] += 1
+        self._budget[requester] = (tokens, now)
 
 
 def peers_state(endpoint: ReliableEndpoint) -> dict:
     """What an endpoint has seen of each sender, as plain JSON-able data (for a checkpoint)."""
-    return {name: {"floor": p.floor, "above": sorted(p.above), "announced": p.announced, "start": p.start}
+    return {name: {"floor": p.floor, "above": sorted(p.above), "announced": p.announced, "start": p.start,
+                   "early": p.early, "holes": sorted(p.holes)}
             for name, p in endpoint.peers.items()}
 
 
 def restore_peers(endpoint: ReliableEndpoint, state: dict) -> None:
     for name, d in state.items():
+        early = d.get("early")
         endpoint.peers[name] = _Peer(int(d["floor"]), set(int(v) for v in d["above"]), int(d["announced"]),
-                                     int(d["start"]))
+                                     int(d["start"]), None if early is None else int(early),
+                                     set(int(v) for v in d.get("holes", [])))
