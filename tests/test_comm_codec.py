@@ -122,7 +122,7 @@ names = st.text(alphabet=st.characters(min_codepoint=48, max_codepoint=122), min
        robot=names, kf=st.integers(0, 2**32 - 1), stamp=st.floats(-1e9, 1e9))
 def test_random_submaps_round_trip(nx, ny, cell, seed, robot, kf, stamp):
     rng = np.random.default_rng(seed)
-    h = rng.uniform(0, 600, (ny, nx)).astype(np.float32)
+    h = rng.uniform(0, 100, (ny, nx)).astype(np.float32)  # the codec's height limit
     h[rng.random((ny, nx)) < 0.5] = np.nan
     free = rng.random((ny, nx)) < 0.5
     msg = Submap25D(Header(robot, kf, stamp, np.eye(4)), cell, h, free)

@@ -11,9 +11,10 @@ from dslam.robot import Robot
 CFG = validate({"robots": [{"name": "r0", "start": 0, "stop": 10}, {"name": "r1", "start": 10, "stop": 20}]})
 
 
-def _submap(robot="r1", kf=0):
-    return encode(Submap25D(Header(robot, kf, 1.0, np.eye(4)), 1.0, np.zeros((8, 8), np.float32),
-                            np.ones((8, 8), bool)))
+def _submap(robot="r1", kf=0, side=100, height=0.0, **header):
+    """A 2.5D submap of the team's grid (100 x 100 cells of 1 m) or of another ``side``."""
+    return encode(Submap25D(Header(robot, kf, 1.0, header.pop("T", np.eye(4)), **header), 1.0,
+                            np.full((side, side), height, np.float32), np.ones((side, side), bool)))
 
 
 def test_robot_publishes_a_submap_per_keyframe(tiny_sim_static):
@@ -67,3 +68,44 @@ def test_submaps_carry_the_fix_and_the_pose_the_config_asks_for(tiny_sim_static)
         sent = kf.T_odom_lidar if pose == "odometry" else r0.backend.estimate[kf.id]
         assert np.allclose(msg.header.T_odom_lidar, sent, atol=1e-6)
     assert not np.allclose(r0.backend.estimate[kf.id], kf.T_odom_lidar, atol=1e-4)  # the fixes moved it
+
+
+def test_absurd_and_oversized_submaps_are_dropped_by_reason_and_the_robot_goes_on(monkeypatch):
+    """Issue 18: each of these once cost gigabytes or crashed the robot; now each is one counted drop."""
+    import tracemalloc
+
+    from dslam.comm import codec
+    from dslam.comm.messages import GnssFix
+
+    tall = {}
+    with monkeypatch.context() as m:  # a sender whose codec lets 655 m cells through
+        m.setattr(codec, "MAX_CELL_HEIGHT_M", 655.0)
+        tall = _submap(kf=1, height=655.0)
+    far = np.eye(4)
+    far[0, 3] = 1e9
+    skew = np.eye(4)
+    skew[0, 1] = 0.1  # not a rotation
+    cov = -np.eye(6)  # not positive semi-definite
+    hostile = {
+        "LimitExceeded": [tall, _submap(kf=2, T=far)],
+        "MalformedMessage": [_submap(kf=3, T=skew), _submap(kf=4, covariance=cov),
+                             _submap(kf=5, gnss=GnssFix(49.0, 8.4, 115.0, 1e-4, 1e-4))],
+        "GridMismatch": [_submap(kf=6, side=1024), _submap(kf=7, side=64)],
+        "UnknownSender": [_submap(robot="r9", kf=8)],
+    }
+    r0 = Robot("r0", CFG, InProcessBus())
+    tracemalloc.start()
+    for payloads in hostile.values():
+        for p in payloads:
+            r0.on_message(decode_sender(p), p, 1.0)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    r0.on_message("r1", _submap(kf=9), 1.0)  # a good one after them all
+    assert r0.inbox.rejected == {k: len(v) for k, v in hostile.items()}
+    assert list(r0.inbox.peer_submaps["r1"]) == [9] and peak < 100e6  # bytes: no expansion took place
+
+
+def decode_sender(payload: bytes) -> str:
+    """The robot name a payload's header carries (what its sender put on the bus)."""
+    n = payload[12]
+    return payload[13:13 + n].decode()

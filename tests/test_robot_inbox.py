@@ -43,3 +43,23 @@ def test_the_inbox_listens_on_the_bus():
     bus.publish("r1", TOPIC[MsgKind.SUBMAP_25D], _submap(), 0.0)
     bus.flush()
     assert handed == ["r1"]
+
+
+def test_strangers_repeats_and_messages_the_robot_fails_on_are_dropped_counted_and_never_journaled():
+    journal, calls = Recorder(), []
+
+    def handler(sender, msg, t):
+        calls.append(msg.header.keyframe_id)
+        if msg.header.keyframe_id == 7:
+            raise RuntimeError("Indeterminate linear system")  # what a hostile input once made gtsam say
+
+    inbox = PeerInbox("r0", [Variant.D25], InProcessBus(), handler, journal, team={"r0", "r1"})
+    inbox.on_payload("r9", _submap(robot="r9", kf=1), 1.0)  # not in the team
+    inbox.on_payload("r1", _submap(kf=3), 1.1)
+    for _ in range(50):  # the same keyframe over and over: the descriptor database must not grow
+        inbox.on_payload("r1", _submap(kf=3), 1.2)
+    inbox.on_payload("r1", _submap(kf=7), 1.3)  # the robot fails on it: counted, not journaled
+    inbox.on_payload("r1", _submap(kf=8), 1.4)  # and goes on
+    assert calls == [3, 7, 8] and journal.messages == [("r1", 1.1), ("r1", 1.4)]
+    assert inbox.rejected == {"UnknownSender": 1, "RepeatedKeyframe": 50, "HandlerError": 1}
+    assert inbox.counts()["submaps_received"] == {"r1": 2}

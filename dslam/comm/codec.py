@@ -13,10 +13,15 @@ robots of either version read it.
 
 Kind payloads: 2.5D ``nx u16, ny u16, cell f32, zstd(heights u16 cm, 0xFFFF unknown | free bitmask)``;
 2D ``nx u16, ny u16, cell f32, zstd(occupancy i8)``; 3D ``n u32, zstd(xyz i16 cm)``. Heights are
-quantised to centimetres (0 to 655.34 m), 3D points to centimetres within +-327 m of the keyframe.
+quantised to centimetres (0 to ``MAX_CELL_HEIGHT_M``, clipped there), 3D points to centimetres within
++-327 m of the keyframe.
 
 Decoding never trusts the input: sizes are checked before anything is allocated, decompression is
-bounded to the exact expected size, and every problem raises a specific :class:`DecodeError`.
+bounded to the exact expected size, and every problem raises a specific :class:`DecodeError`. Beyond the
+format, a message must be physically plausible, since what it holds is expanded downstream (a cell height
+into a column of map points, a pose into a raster's extent): heights within ``MAX_CELL_HEIGHT_M``, a rigid
+pose within ``MAX_POSE_OFFSET_M`` of the robot's first scan, a symmetric positive semi-definite
+covariance, GNSS sigmas of at least a millimetre (:func:`dslam.core.gnss.plausible`).
 """
 
 from __future__ import annotations
@@ -42,6 +47,8 @@ MAX_FRAME_OFFSET_M = 1e7
 MAX_HOPS = 64  # links from the reference robot a shared frame may have come over
 MAX_MESSAGE_BYTES = 4 << 20
 MAX_GRID_SIDE = 1024
+MAX_CELL_HEIGHT_M = 100.0  # above the local ground: taller than any street's buildings (a column per 0.25 m)
+MAX_POSE_OFFSET_M = 1e5  # a keyframe this far from its robot's first scan is no mission of ours
 MAX_POINTS = 400_000
 UNKNOWN_CM = 0xFFFF
 _FIXED = struct.Struct("<4sBBBBI")
@@ -101,7 +108,7 @@ def _payload(msg: Message) -> bytes:
     if isinstance(msg, Submap25D):
         ny, nx = msg.heights.shape
         cm = np.where(np.isnan(msg.heights), UNKNOWN_CM,
-                      np.clip(np.round(np.nan_to_num(msg.heights) * 100), 0, UNKNOWN_CM - 1))
+                      np.clip(np.round(np.nan_to_num(msg.heights) * 100), 0, MAX_CELL_HEIGHT_M * 100))
         raw = cm.astype("<u2").tobytes() + np.packbits(msg.free.astype(bool).ravel()).tobytes()
         return struct.pack("<HHf", nx, ny, msg.cell_m) + _COMPRESSOR.compress(raw)
     if isinstance(msg, Submap2D):
@@ -214,9 +221,16 @@ def _read_header(r: _Reader, flags: int) -> Header:
     if not (np.all(np.isfinite(pose)) and np.all(np.isfinite(cov_u)) and np.isfinite(stamp)):
         raise MalformedMessage("pose, covariance or stamp is not finite")
     T = _pose(pose)
+    if not is_rigid(T, tol=1e-6):
+        raise MalformedMessage("pose's rotation is not a rotation")
+    if np.abs(T[:3, 3]).max() > MAX_POSE_OFFSET_M:
+        raise LimitExceeded(f"pose {np.abs(T[:3, 3]).max():.3g} m from the robot's first scan exceeds "
+                            f"{MAX_POSE_OFFSET_M:.0f} m")
     cov = np.zeros((6, 6))
     cov[np.triu_indices(6)] = cov_u
     cov = cov + np.triu(cov, 1).T
+    if np.linalg.eigvalsh(cov).min() < -1e-6 * max(1.0, np.abs(cov).max()):
+        raise MalformedMessage("covariance is not positive semi-definite")
     gnss = GnssFix(*r.unpack("<dddff")) if flags & FLAG_GNSS else None
     if gnss is not None and (why := plausible(gnss)) is not None:
         raise MalformedMessage(why)
@@ -253,6 +267,9 @@ def decode(data: bytes) -> Message:
         nx, ny, cell = _grid_dims(r)
         raw = _decompress(r.rest(), nx * ny * 2 + (nx * ny + 7) // 8)
         cm = np.frombuffer(raw[: nx * ny * 2], "<u2").reshape(ny, nx)
+        known = cm[cm != UNKNOWN_CM]
+        if known.size and known.max() > MAX_CELL_HEIGHT_M * 100:
+            raise LimitExceeded(f"cell height {known.max() / 100:.2f} m exceeds {MAX_CELL_HEIGHT_M:.0f} m")
         heights = np.where(cm == UNKNOWN_CM, np.nan, cm / 100.0).astype(np.float32)
         bits = np.unpackbits(np.frombuffer(raw[nx * ny * 2 :], np.uint8))
         free = bits[: nx * ny].reshape(ny, nx).astype(bool)

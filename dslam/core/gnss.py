@@ -46,13 +46,18 @@ def from_enu(p_enu: np.ndarray, datum, sigma_h_m: float, sigma_v_m: float) -> Gn
     return GnssFix(float(lat), float(lon), float(alt), float(sigma_h_m), float(sigma_v_m))
 
 
+MIN_SIGMA_M = 1e-3
+
+
 def plausible(fix: GnssFix) -> str | None:
-    """What is wrong with a fix from outside (None if nothing): finite, on the globe, positive sigmas."""
+    """What is wrong with a fix from outside (None if nothing): finite, on the globe, sigmas from
+    ``MIN_SIGMA_M`` (no receiver is better; a smaller one makes the pose graph indeterminate) to 10 km."""
     values = (fix.lat_deg, fix.lon_deg, fix.alt_m, fix.sigma_h_m, fix.sigma_v_m)
     if not all(np.isfinite(values)):
         return "GNSS fix is not finite"
     if abs(fix.lat_deg) > 90 or abs(fix.lon_deg) > 180 or not -1e4 < fix.alt_m < 1e5:
         return f"GNSS fix ({fix.lat_deg}, {fix.lon_deg}, {fix.alt_m}) is off the globe"
-    if not (0 < fix.sigma_h_m <= 1e4 and 0 < fix.sigma_v_m <= 1e4):
-        return "GNSS fix sigmas must be positive"
+    if not (MIN_SIGMA_M <= fix.sigma_h_m <= 1e4 and MIN_SIGMA_M <= fix.sigma_v_m <= 1e4):
+        return (f"GNSS fix sigmas ({fix.sigma_h_m:.3g}, {fix.sigma_v_m:.3g} m) must lie in "
+                f"[{MIN_SIGMA_M}, 1e4] m")
     return None

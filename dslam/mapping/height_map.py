@@ -18,12 +18,16 @@ about the tree crown over it).
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.ndimage import binary_dilation
 
 from dslam.grids.heightgrid import HeightGrid
+
+log = logging.getLogger(__name__)
+MAX_RASTER_CELLS = 100_000_000  # 400 MB of float32: a map of 2.5 x 2.5 km at 0.25 m cells
 
 AnchorKey = tuple[str, int]
 
@@ -88,6 +92,10 @@ class GlobalHeightMap:
         allxy = np.vstack(world)
         origin = np.floor(allxy.min(axis=0) / self.cell_m) * self.cell_m - self.cell_m
         size = np.ceil((allxy.max(axis=0) - origin) / self.cell_m).astype(int) + 2
+        if size[0] * size[1] > MAX_RASTER_CELLS:  # poses spread absurdly far: no raster, the map stays
+            log.warning("height raster of %d x %d cells exceeds %d: not built", size[0], size[1],
+                        MAX_RASTER_CELLS)
+            return None
         out = HeightRaster(np.full((size[1], size[0]), -np.inf, np.float32), {}, origin, self.cell_m)
         for (key, a), xy in zip(placed, world):
             row, col, _ = out.cells(xy)

@@ -1,9 +1,12 @@
 """A robot's peer inbox: every payload a peer sends passes here first.
 
 It decodes the payload (the codec checks it), checks that the sender named inside is the peer that
-sent it, counts what it drops by reason, journals what it accepts, keeps the latest submap of each
-peer keyframe, and hands the message on. A corrupted or hostile payload is dropped with one log line
-and never reaches the rest of the robot. Its config section is ``comm`` (the topics it listens on).
+sent it and a member of the team (the config's robots), drops a keyframe it already has from that peer,
+counts what it drops by reason, hands the message on, journals it once it was handled without error, and
+keeps one submap per peer keyframe. A corrupted or hostile payload is dropped with one log line and
+never reaches the rest of the robot; one that the robot fails on is counted (``HandlerError``) and not
+journaled, so a resumed robot does not fail on it again. Its config section is ``comm`` (the topics it
+listens on).
 """
 
 from __future__ import annotations
@@ -18,12 +21,17 @@ from dslam.comm.messages import TOPIC, Message
 
 log = logging.getLogger(__name__)
 
+LOGGED_PER_REASON = 20  # drops of one reason logged one by one; the rest only counted
 Handler = Callable[[str, Message, float], None]  # sender, decoded message, robot-clock time (s)
+Check = Callable[[Message], "tuple[str, str] | None"]  # a message -> (reason, why) it is unfit, or None
 
 
 class PeerInbox:
-    def __init__(self, name: str, send_variants, bus: Bus, handler: Handler, journal):
+    def __init__(self, name: str, send_variants, bus: Bus, handler: Handler, journal,
+                 team: set[str] | None = None, check: Check = lambda m: None):
         self.name, self.handler, self.journal = name, handler, journal
+        self.team = team  # the robots a message may come from (None: any)
+        self.check = check  # what the robot needs of a message beyond the codec: (reason, why) or None
         self.peer_submaps: dict[str, dict[int, Message]] = defaultdict(dict)
         self.rejected: Counter[str] = Counter()
         for v in send_variants:
@@ -41,13 +49,33 @@ class PeerInbox:
             log.warning("%s: dropped a message sent under its own name", self.name)
             return
         if msg.header.robot != sender:
-            self.rejected["SenderMismatch"] += 1
-            log.warning("%s: dropped a message from %s claiming to be %s",
-                        self.name, sender, msg.header.robot)
+            self._drop("SenderMismatch", f"a message from {sender} claiming to be {msg.header.robot}")
+            return
+        if self.team is not None and sender not in self.team:
+            self._drop("UnknownSender", f"a message from {sender}, not in the team")
+            return
+        if msg.header.keyframe_id in self.peer_submaps.get(sender, {}):
+            self._drop("RepeatedKeyframe", f"{sender}'s keyframe {msg.header.keyframe_id} again")
+            return
+        if (unfit := self.check(msg)) is not None:
+            self._drop(unfit[0], f"{sender}'s keyframe {msg.header.keyframe_id}: {unfit[1]}")
+            return
+        try:
+            self.handler(sender, msg, t)
+        except Exception as e:  # noqa: BLE001 (a peer's message must never stop the robot)
+            self.rejected["HandlerError"] += 1
+            log.error("%s: failed on %s's keyframe %d (%s: %s); message dropped", self.name, sender,
+                      msg.header.keyframe_id, type(e).__name__, e)
             return
         self.peer_submaps[sender][msg.header.keyframe_id] = msg
         self.journal.message(sender, payload, t)
-        self.handler(sender, msg, t)
+
+    def _drop(self, reason: str, what: str) -> None:
+        self.rejected[reason] += 1
+        if self.rejected[reason] <= LOGGED_PER_REASON:
+            log.warning("%s: dropped %s%s", self.name, what,
+                        " (further ones counted, not logged)" if self.rejected[reason] == LOGGED_PER_REASON
+                        else "")
 
     def counts(self) -> dict:
         return {"submaps_received": {s: len(m) for s, m in self.peer_submaps.items()},

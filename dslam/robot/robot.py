@@ -49,7 +49,8 @@ class Robot:
         self.frames = FrameChain(name, self.reference)
         self.map = make_map(name, cfg.mapping)
         self.publisher = Publisher(name, cfg.comm, bus)
-        self.inbox = PeerInbox(name, cfg.comm.send, bus, self._on_peer_message, NullJournal())
+        self.inbox = PeerInbox(name, cfg.comm.send, bus, self._on_peer_message, NullJournal(),
+                               team={r.name for r in cfg.robots}, check=self._unfit)
         self.journal = NullJournal()  # a networked robot journals what builds its state (robot.journal)
         self.joined_at_s: float | None = None  # robot clock at the first keyframe placed in the shared frame
 
@@ -111,6 +112,16 @@ class Robot:
     def on_message(self, sender: str, payload: bytes, t: float) -> None:
         """A payload from the bus (or a journal): through the inbox, which drops what does not check."""
         self.inbox.on_payload(sender, payload, t)
+
+    def _unfit(self, msg: Message) -> tuple[str, str] | None:
+        """Why a peer's submap cannot be ours to use (the team shares one grid config: a grid of another
+        shape would also make the place recogniser build an operator for it), or None."""
+        g = self.cfg.grid
+        grid = msg.heights if isinstance(msg, Submap25D) else getattr(msg, "occupancy", None)
+        if grid is not None and (grid.shape != (g.size_y, g.size_x) or abs(msg.cell_m - g.cell_m) > 1e-6):
+            return "GridMismatch", (f"grid of {grid.shape[1]} x {grid.shape[0]} cells of {msg.cell_m:g} m, "
+                                    f"the team's is {g.size_x} x {g.size_y} of {g.cell_m:g} m")
+        return None
 
     def _on_peer_message(self, sender: str, msg: Message, t: float) -> None:
         self.frames.on_peer_frame(sender, msg.header.frame)
