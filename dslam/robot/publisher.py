@@ -8,7 +8,7 @@ from collections import defaultdict
 import numpy as np
 
 from dslam.comm.bus import Bus
-from dslam.comm.codec import encode
+from dslam.comm.codec import MAX_POINTS, encode
 from dslam.comm.messages import (
     TOPIC,
     Cloud3D,
@@ -27,8 +27,15 @@ def submap_messages(header: Header, keyframes: list[Keyframe], grid: HeightGrid)
     return {
         "2.5d": Submap25D(header, grid.cell_m, grid.heights, grid.free),
         "2d": Submap2D(header, grid.cell_m, occupancy_from_heights(grid.heights, grid.free)),
-        "3d": Cloud3D(header, keyframes[-1].cloud),
+        "3d": Cloud3D(header, within_limit(keyframes[-1].cloud)),
     }
+
+
+def within_limit(cloud: np.ndarray, limit: int = MAX_POINTS) -> np.ndarray:
+    """A keyframe cloud the codec takes: evenly thinned to ``limit`` points if it holds more."""
+    if len(cloud) <= limit:
+        return cloud
+    return cloud[np.linspace(0, len(cloud) - 1, limit).astype(int)]
 
 
 class Publisher:
