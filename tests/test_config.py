@@ -81,3 +81,22 @@ def test_resolved_config_round_trips(tmp_path):
     again = load_config(tmp_path / "resolved.yaml")
     assert again.model_dump() == cfg.model_dump()
     assert again.odometry.mapping.max_points_per_voxel == 20  # defaults were written out
+
+
+def test_the_team_key_never_appears_in_a_written_or_printed_config(tmp_path):
+    """Issue 18: ``comm.auth.key`` was written in plain text into every results folder."""
+    from typer.testing import CliRunner
+
+    from dslam.cli.main import app
+    from dslam.comm.envelope import team_key
+    from dslam.config.loader import load_config, write_config
+
+    secret = "9f1c2b7e5a3d4c6b8e0f1a2b3c4d5e6f"
+    cfg_file = tmp_path / "c.yaml"
+    cfg_file.write_text(f"robots: [{{name: r0, start: 0, stop: 5}}]\ncomm: {{auth: {{key: '{secret}'}}}}\n")
+    cfg = load_config(cfg_file)
+    assert team_key(cfg.comm.auth.key, None) == secret.encode()  # the robot still has it
+    write_config(cfg, tmp_path / "resolved.yaml")
+    assert secret not in (tmp_path / "resolved.yaml").read_text() and secret not in repr(cfg)
+    r = CliRunner().invoke(app, ["config", str(cfg_file)])
+    assert r.exit_code == 0 and secret not in r.output and "**********" in r.output

@@ -135,8 +135,10 @@ def test_a_missing_team_key_or_robot_is_a_clear_error(tmp_path, monkeypatch):
     monkeypatch.delenv("DSLAM_TEAM_KEY")
     with pytest.raises(ConfigError, match="no team key"):
         team_key(None, "DSLAM_TEAM_KEY")
-    with pytest.raises(ConfigError, match="at least 16"):
+    with pytest.raises(ConfigError, match="too weak"):
         team_key("short", None)
+    with pytest.raises(ConfigError, match="too weak"):
+        team_key(" " * 16, None)  # sixteen characters, no entropy (issue 18)
     cfg = load_config(_config(tmp_path, [{"name": "r0", "start": 0, "stop": 10}], 28500))
     with pytest.raises(ConfigError, match="not in the config"):
         run_robot(cfg, "r9", tmp_path / "x")

@@ -28,6 +28,8 @@ import struct
 from dataclasses import dataclass
 from enum import IntEnum
 
+import numpy as np
+
 from dslam.comm.codec import MAX_MESSAGE_BYTES, DecodeError
 from dslam.core.errors import ConfigError
 
@@ -70,14 +72,32 @@ class Envelope:
     payload: bytes
 
 
-def team_key(key: str | None, key_env: str | None) -> bytes:
-    """The team key from the config, else from the environment variable it names."""
+MIN_KEY_BITS = 64
+
+
+def key_bits(key: str) -> float:
+    """An estimate of a key's entropy (bits): its length times the Shannon entropy of its characters'
+    frequencies. Sixteen spaces have none, a random hex string of 32 characters about 120."""
+    if not key:
+        return 0.0
+    _, counts = np.unique(list(key), return_counts=True)
+    p = counts / counts.sum()
+    return float(len(key) * -(p * np.log2(p)).sum())
+
+
+def team_key(key, key_env: str | None) -> bytes:
+    """The team key from the config (a ``SecretStr`` or a plain string), else from the environment
+    variable it names; a key with less than ``MIN_KEY_BITS`` of entropy (:func:`key_bits`) is refused."""
+    if key is not None and hasattr(key, "get_secret_value"):
+        key = key.get_secret_value()
     value = key if key else (os.environ.get(key_env) if key_env else None)
     if not value:
         raise ConfigError("no team key: set comm.auth.key or the environment variable "
                           f"{key_env or '(none named)'}")
-    if len(value) < 16:
-        raise ConfigError("the team key must have at least 16 characters")
+    if key_bits(value) < MIN_KEY_BITS:
+        raise ConfigError(f"the team key is too weak (about {key_bits(value):.0f} bits; at least "
+                          f"{MIN_KEY_BITS}): use e.g. 32 random hex characters (python -c 'import secrets; "
+                          "print(secrets.token_hex(16))')")
     return value.encode()
 
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from enum import Enum
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, SecretStr, model_validator
 
 from dslam.backend import BackendKind, GlobalParams, SlidingWindowParams
 from dslam.comm.inprocess import BusConfig
@@ -54,7 +54,9 @@ class Pace(str, Enum):
 
 
 class AuthConfig(Strict):
-    key: str | None = Field(None, description="the team key (HMAC-SHA256); prefer the environment variable")
+    # a secret: written and printed as "**********", never as itself (results folders, dslam config, logs)
+    key: SecretStr | None = Field(None, description="the team key (HMAC-SHA256); prefer the environment "
+                                  "variable")
     key_env: str = Field("DSLAM_TEAM_KEY", description="environment variable holding the team key")
 
 
