@@ -52,9 +52,9 @@ def restore(robot: Robot, bus: ZenohBus, folder: Path, times) -> int:
     state = read_state(folder)
     if state is None:
         return 0
-    next_frame, poses, peers = state
+    next_frame, poses, peers, journal_bytes = state
     robot.publisher.muted = True
-    for record in read_journal(folder):
+    for record in read_journal(folder, upto=journal_bytes):
         match record:
             case KeyframeRecord(keyframe=kf):
                 if kf.frame_index >= next_frame or kf.id != len(robot.keyframes):
@@ -90,7 +90,9 @@ def run_robot(cfg: DslamConfig, name: str, out: str | Path, progress: Progress =
         if not resume and ckpt.exists():
             shutil.rmtree(ckpt)
         first = restore(robot, bus, ckpt, view.times) if resume else 0
-        robot.journal = journal = Journal(ckpt)
+        state = read_state(ckpt) if resume else None
+        # only the journal up to the last mark counts: what came after is made or received again
+        robot.journal = journal = Journal(ckpt, truncate_to=state[3] if state else None)
         net = cfg.comm.net
         time.sleep(0.5)  # let the sessions connect before the first submap
         wall0, cpu0 = time.monotonic() - (
