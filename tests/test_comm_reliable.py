@@ -73,9 +73,9 @@ def test_bad_replayed_and_oversized_messages_are_dropped_and_counted():
     forged = seal(Envelope(EnvKind.DATA, "a", 2000, 0.0, "submap", b"evil"), b"not-the-team-key-000000")
     b.on_raw(forged)
     tampered = bytearray(good)
-    tampered[-40] ^= 1
+    tampered[-20] ^= 1  # in the encrypted payload
     b.on_raw(bytes(tampered))
-    b.on_raw(b"DSE1" + b"\x00" * 5_000_000)
+    b.on_raw(b"DSE2" + b"\x00" * 5_000_000)
     b.on_raw(b"junk")
     assert [e.payload for e in got] == [b"hello"]
     assert b.counts["duplicate"] == 1 and b.counts["BadSignature"] == 2
@@ -153,3 +153,20 @@ def test_replayed_and_repeated_nacks_resend_once_within_a_budget():
     assert a.counts["replayed"] == 1
     assert len(sent) == a.counts["resent"] <= 100 and a.counts["resend_over_budget"] > 0
     assert len(set(sent)) == len(sent)  # each number at most once
+
+
+def test_payloads_are_encrypted_under_a_key_of_the_team_key_and_the_team_name():
+    """Issue 18: submaps, with absolute GNSS positions, travelled in plain text, and two teams sharing a
+    key could inject into each other; version 1 envelopes are refused with their reason."""
+    from dslam.comm.envelope import TeamCipher
+
+    secret = b"lat 49.0114 lon 8.4165: the depot"
+    env = Envelope(EnvKind.DATA, "r0", 7, 1.0, "submap", secret)
+    alpha, bravo = TeamCipher(KEY, "alpha"), TeamCipher(KEY, "bravo")
+    sealed = seal(env, alpha)
+    assert secret not in sealed and KEY not in sealed
+    assert open_envelope(sealed, alpha) == env
+    with pytest.raises(BadSignature):
+        open_envelope(sealed, bravo)  # same key, another team
+    with pytest.raises(Malformed, match="version 1"):
+        open_envelope(b"DSE1" + sealed[4:], alpha)

@@ -1,43 +1,52 @@
-"""The authenticated envelope every networked message travels in.
+"""The encrypted, authenticated envelope every networked message travels in.
 
 Layout (little endian)::
 
-    magic "DSE1" | kind u8 | sender_len u8 | sender utf-8 | seq u64 | stamp f64 | topic_len u8 | topic utf-8
-    | payload_len u32 | payload | HMAC-SHA256 (32 bytes) over everything before it
+    magic "DSE2" | kind u8 | sender_len u8 | sender utf-8 | seq u64 | stamp f64 | topic_len u8 | topic utf-8
+    | nonce (12 bytes) | ChaCha20-Poly1305(payload) with its 16-byte tag
+
+Everything before the nonce is the associated data: authenticated, not encrypted (the receiver routes and
+replay-checks by it); the payload (a submap, with its poses and GNSS fixes) is encrypted. The key is
+derived with HKDF-SHA256 from the team key and the team name (``comm.zenoh.team``), so teams that share a
+key by mistake still cannot read or inject into each other, and the team key itself never keys a cipher.
+Nonces are random (96 bits). Version 1 (HMAC, payload in plain text) is refused with its reason.
 
 Kinds: ``DATA`` (a codec message, :mod:`dslam.comm.codec`), ``NACK`` (payload: the sequence numbers the
 sender of the NACK misses from the addressee, u64 each, preceded by the addressee's name) and
-``HEARTBEAT`` (payload: the sender's latest sequence number, so a receiver sees losses at the tail).
+``HEARTBEAT`` (payload: the sender's first and latest sequence numbers).
 
-Why HMAC with a team key and not Zenoh's TLS and access control: TLS authenticates links, not messages,
-and needs a certificate authority and files on every robot; a message relayed by a third robot, or
-replayed later, would pass. A per-message HMAC authenticates the sender named inside the message end to
-end across any relay, costs one SHA-256 per message, and the sequence number under it makes replays
-detectable. It does not encrypt: submaps are not secret here; TLS can be added on the links as well.
+Why a team key and not Zenoh's TLS: TLS protects links, not messages, and needs a certificate authority
+and files on every robot; a message relayed by a third robot, or replayed later, would pass. A per-message
+AEAD authenticates the sender named inside the message end to end across any relay, and the sequence
+numbers under it make replays detectable (:mod:`dslam.comm.reliable`). What it does not do:
+docs/security.md.
 
-Checks, cheapest first and before anything is allocated: the size bound, the magic, the layout, then
-the HMAC (constant-time comparison). Every failure raises a specific :class:`EnvelopeError`.
+Checks, cheapest first and before anything is allocated: the size bound, the magic, the layout, then the
+tag. Every failure raises a specific :class:`EnvelopeError`.
 """
 
 from __future__ import annotations
 
-import hashlib
-import hmac
+import functools
 import os
 import struct
 from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
+from cryptography.exceptions import InvalidTag
+from cryptography.hazmat.primitives import hashes
+from cryptography.hazmat.primitives.ciphers.aead import ChaCha20Poly1305
+from cryptography.hazmat.primitives.kdf.hkdf import HKDF
 
 from dslam.comm.codec import MAX_MESSAGE_BYTES, DecodeError
 from dslam.core.errors import ConfigError
 
-MAGIC = b"DSE1"
-TAG_BYTES = 32
+MAGIC = b"DSE2"
+OLD_MAGIC = b"DSE1"
+NONCE_BYTES, TAG_BYTES = 12, 16
 MAX_ENVELOPE_BYTES = MAX_MESSAGE_BYTES + 1024
 _SEQ = struct.Struct("<Qd")
-_LEN = struct.Struct("<I")
 
 
 class EnvKind(IntEnum):
@@ -101,37 +110,60 @@ def team_key(key, key_env: str | None) -> bytes:
     return value.encode()
 
 
-def seal(env: Envelope, key: bytes) -> bytes:
+class TeamCipher:
+    """The team's AEAD: ChaCha20-Poly1305 under a key derived with HKDF-SHA256 from the team key and the
+    team name."""
+
+    def __init__(self, team_key: bytes, team: str = "dslam"):
+        derived = HKDF(algorithm=hashes.SHA256(), length=32, salt=b"dslam envelope v2",
+                       info=b"team " + team.encode()).derive(bytes(team_key))
+        self.aead, self.team = ChaCha20Poly1305(derived), team
+
+
+@functools.lru_cache(maxsize=8)
+def _default_cipher(team_key: bytes) -> TeamCipher:
+    return TeamCipher(team_key)
+
+
+def _cipher(key) -> TeamCipher:
+    """A :class:`TeamCipher`, or raw team-key bytes (then for the default team name)."""
+    return key if isinstance(key, TeamCipher) else _default_cipher(bytes(key))
+
+
+def seal(env: Envelope, key) -> bytes:
     s, t = env.sender.encode(), env.topic.encode()
     if len(s) > 255 or len(t) > 255:
         raise ValueError("sender and topic names are at most 255 bytes")
-    body = b"".join([MAGIC, bytes([env.kind, len(s)]), s, _SEQ.pack(env.seq, env.stamp), bytes([len(t)]), t,
-                     _LEN.pack(len(env.payload)), env.payload])
-    return body + hmac.new(key, body, hashlib.sha256).digest()
+    head = b"".join([MAGIC, bytes([env.kind, len(s)]), s, _SEQ.pack(env.seq, env.stamp), bytes([len(t)]), t])
+    nonce = os.urandom(NONCE_BYTES)
+    return head + nonce + _cipher(key).aead.encrypt(nonce, env.payload, head)
 
 
-def open_envelope(data: bytes, key: bytes) -> Envelope:
+def open_envelope(data: bytes, key) -> Envelope:
     if len(data) > MAX_ENVELOPE_BYTES:
         raise Oversized(f"envelope of {len(data)} bytes exceeds {MAX_ENVELOPE_BYTES}")
-    if len(data) < len(MAGIC) + 2 + _SEQ.size + 1 + _LEN.size + TAG_BYTES or data[:4] != MAGIC:
+    if data[:4] == OLD_MAGIC:
+        raise Malformed("envelope version 1 (payload in plain text) is no longer accepted: every robot of "
+                        "the team must run a dslam with envelope version 2")
+    if len(data) < len(MAGIC) + 2 + _SEQ.size + 1 + NONCE_BYTES + TAG_BYTES or data[:4] != MAGIC:
         raise Malformed("not a dslam envelope")
-    body, tag = data[:-TAG_BYTES], data[-TAG_BYTES:]
-    if not hmac.compare_digest(tag, hmac.new(key, body, hashlib.sha256).digest()):
-        raise BadSignature("the HMAC does not match: not from a team member, or altered")
     try:
-        kind, n = EnvKind(body[4]), body[5]
+        kind, n = EnvKind(data[4]), data[5]
         i = 6
-        sender = body[i : i + n].decode()
+        sender = data[i : i + n].decode()
         i += n
-        seq, stamp = _SEQ.unpack_from(body, i)
+        seq, stamp = _SEQ.unpack_from(data, i)
         i += _SEQ.size
-        m = body[i]
-        topic = body[i + 1 : i + 1 + m].decode()
+        m = data[i]
+        topic = data[i + 1 : i + 1 + m].decode()
         i += 1 + m
-        (plen,) = _LEN.unpack_from(body, i)
-        i += _LEN.size
     except (ValueError, IndexError, struct.error, UnicodeDecodeError) as e:
         raise Malformed(f"bad envelope layout ({e})") from e
-    if i + plen != len(body):
-        raise Malformed(f"payload length {plen} does not match the envelope")
-    return Envelope(kind, sender, seq, stamp, topic, body[i:])
+    if i + NONCE_BYTES + TAG_BYTES > len(data):
+        raise Malformed("envelope too short for its nonce and tag")
+    head, nonce, sealed = data[:i], data[i : i + NONCE_BYTES], data[i + NONCE_BYTES :]
+    try:
+        payload = _cipher(key).aead.decrypt(nonce, sealed, head)
+    except InvalidTag:
+        raise BadSignature("the tag does not match: not from a team member, or altered") from None
+    return Envelope(kind, sender, seq, stamp, topic, payload)

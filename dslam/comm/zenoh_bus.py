@@ -23,7 +23,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from dslam.comm.bus import Bus, BusStats, Callback, Record, Status
-from dslam.comm.envelope import Envelope
+from dslam.comm.envelope import Envelope, TeamCipher
 from dslam.comm.inprocess import LinkParams
 from dslam.comm.reliable import CONTROL_TOPIC, ReliableEndpoint, ReliableParams
 
@@ -65,7 +65,8 @@ class ZenohBus(Bus):
         self.now = 0.0
         self.session = _session(params)
         self._publishers: dict[str, object] = {}
-        self.endpoint = ReliableEndpoint(robot, key, self._put, self._deliver, params.reliable)
+        cipher = TeamCipher(key, params.team)  # the team's name enters the key: teams never mix
+        self.endpoint = ReliableEndpoint(robot, cipher, self._put, self._deliver, params.reliable)
         self._declared = {CONTROL_TOPIC}
         self._zsubs = [self.session.declare_subscriber(f"{params.team}/*/{CONTROL_TOPIC}", self._on_sample)]
 
