@@ -92,6 +92,8 @@ class Pipeline:
         self.run_result = read_run(self.out)
         write_exports(self.out, self.run_result, maps=self.cfg.mapping.enabled)
         self.observer.on_results(self.run_result, self.out)
+        if failures := self.run_result.info.get("failures"):
+            self.summary["failures"] = failures
 
     # 5. evaluation, from the results folder alone
     def _evaluate(self) -> None:

@@ -6,6 +6,7 @@ by time; before a robot processes a frame, the bus delivers everything due by th
 
 from __future__ import annotations
 
+import logging
 import time
 
 from dslam.comm.bus import Bus
@@ -15,6 +16,8 @@ from dslam.core.progress import NullProgress, Progress
 from dslam.datasets.split import RobotView
 from dslam.robot import Robot
 from dslam.viz.live import NullObserver
+
+log = logging.getLogger(__name__)
 
 
 class Team:
@@ -40,5 +43,10 @@ class Team:
         flush = getattr(self.bus, "flush", None)
         if flush is not None:
             flush()
-        for robot in self.robots:
-            robot.finish()
+        for robot in self.robots:  # one robot failing at its end must not cost the others (or its) outputs
+            try:
+                robot.finish()
+            except Exception as e:  # noqa: BLE001 (reported in summary.json, the run's outputs still written)
+                robot.failures.append(f"finish: {type(e).__name__}: {e}")
+                log.error("%s: failed at the end of its data (%s: %s); its results are written as they are",
+                          robot.name, type(e).__name__, e)

@@ -50,3 +50,28 @@ def test_a_failing_evaluation_loses_nothing_already_written(tmp_path, monkeypatc
               "loops.csv", "truth/solo.npz"):
         assert (out / f).exists(), f
     assert read_run(out).robots["solo"].corrected.shape == (25, 4, 4)
+
+
+def test_a_part_failing_at_the_end_is_reported_and_the_outputs_are_still_written(tmp_path, monkeypatch):
+    """Issue 18: an absurd peer pose made the map's last refresh allocate 41 GiB in robot.finish(), before
+    the summary and trajectories were written."""
+    import dslam.eval.outputs as outputs
+    from dslam.robot.robot import Robot
+
+    def out_of_memory(self):
+        raise MemoryError("Unable to allocate 41.0 GiB")
+
+    def exports_fail(*_):
+        raise OSError("No space left on device")
+
+    monkeypatch.setattr(Robot, "finish", out_of_memory)
+    monkeypatch.setattr(outputs, "write_map_exports", exports_fail)
+    tree = yaml.safe_load(_config(tmp_path).read_text())
+    tree["mapping"] = {"enabled": True}
+    cfg = tmp_path / "with_map.yaml"
+    cfg.write_text(yaml.safe_dump(tree))
+    out = tmp_path / "out"
+    summary = Pipeline(load_config(cfg), out).run()
+    assert summary["robots"]["solo"]["failures"] == ["finish: MemoryError: Unable to allocate 41.0 GiB"]
+    assert summary["failures"] == ["map exports: OSError: No space left on device"]
+    assert (out / "trajectories" / "solo_est.tum").exists() and (out / "summary.json").exists()

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,8 @@ from dslam.eval.summary import robots_table, team_table
 from dslam.eval.team_records import LOOP_COLUMNS, accepted_loops, frames_record
 from dslam.eval.trajectory_io import write_trajectory
 from dslam.results.records import Run
+
+log = logging.getLogger(__name__)
 
 
 def write_exports(out: Path, run: Run, maps: bool = True) -> None:
@@ -40,7 +43,11 @@ def write_exports(out: Path, run: Run, maps: bool = True) -> None:
         if name in gt_s:
             write_trajectory(traj / f"{name}_shared_gt", gt_s[name], run.robots[name].times)
     if maps:
-        write_map_exports(out, run)
+        try:
+            write_map_exports(out, run)
+        except Exception as e:  # noqa: BLE001 (the trajectories and the rest are written; the summary says so)
+            log.error("map exports failed (%s: %s); the rest of the results are written", type(e).__name__, e)
+            run.info.setdefault("failures", []).append(f"map exports: {type(e).__name__}: {e}")
 
 
 def write_reports(out: Path, run: Run, summary: dict, title: str, plots: bool = True) -> None:

@@ -53,6 +53,7 @@ class Robot:
                                team={r.name for r in cfg.robots}, check=self._unfit)
         self.journal = NullJournal()  # a networked robot journals what builds its state (robot.journal)
         self.joined_at_s: float | None = None  # robot clock at the first keyframe placed in the shared frame
+        self.failures: list[str] = []  # parts that failed (reported in summary.json; outputs still written)
 
     @property
     def keyframes(self) -> list[Keyframe]:
