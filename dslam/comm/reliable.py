@@ -33,6 +33,7 @@ from dslam.comm.envelope import Envelope, EnvelopeError, EnvKind, open_envelope,
 
 log = logging.getLogger(__name__)
 CONTROL_TOPIC = "ctl"
+LOGGED_PER_REASON = 20
 
 
 class ReliableParams(BaseModel):
@@ -161,8 +162,7 @@ class ReliableEndpoint:
         try:
             env = open_envelope(data, self.key)
         except EnvelopeError as e:
-            self.counts[type(e).__name__] += 1
-            log.warning("%s: dropped an envelope: %s", self.name, e)
+            self._dropped(type(e).__name__, f"an envelope: {e}")
             return
         if env.sender == self.name:
             return
@@ -185,8 +185,15 @@ class ReliableEndpoint:
                 if not peer.begins_at(first, self.p.reorder_window):
                     self.counts["stale"] += 1
         except (ValueError, IndexError, struct.error, UnicodeDecodeError) as e:
-            self.counts["Malformed"] += 1
-            log.warning("%s: dropped a control message from %s: %s", self.name, env.sender, e)
+            self._dropped("Malformed", f"a control message from {env.sender}: {e}")
+
+    def _dropped(self, reason: str, what: str) -> None:
+        """Count a drop; log the first ``LOGGED_PER_REASON`` of each reason (a flood is counted, not
+        logged line by line)."""
+        self.counts[reason] += 1
+        if self.counts[reason] <= LOGGED_PER_REASON:
+            last = self.counts[reason] == LOGGED_PER_REASON
+            log.warning("%s: dropped %s%s", self.name, what, " (further ones counted only)" if last else "")
 
     def _peer(self, sender: str, seq: int) -> _Peer:
         peer = self.peers.get(sender)

@@ -21,15 +21,18 @@ from dslam.comm.messages import TOPIC, Message
 
 log = logging.getLogger(__name__)
 
-LOGGED_PER_REASON = 20  # drops of one reason logged one by one; the rest only counted
+LOGGED_PER_REASON = 20
+BURST_S = 60.0  # drops of one reason logged one by one; the rest only counted
 Handler = Callable[[str, Message, float], None]  # sender, decoded message, robot-clock time (s)
 Check = Callable[[Message], "tuple[str, str] | None"]  # a message -> (reason, why) it is unfit, or None
 
 
 class PeerInbox:
     def __init__(self, name: str, send_variants, bus: Bus, handler: Handler, journal,
-                 team: set[str] | None = None, check: Check = lambda m: None):
+                 team: set[str] | None = None, check: Check = lambda m: None, max_per_s: float = 1e9):
         self.name, self.handler, self.journal = name, handler, journal
+        self.max_per_s = max_per_s  # submaps taken from one peer per second of robot time
+        self._budget: dict[str, tuple[float, float]] = {}  # per peer: (tokens, robot time of the refill)
         self.team = team  # the robots a message may come from (None: any)
         self.check = check  # what the robot needs of a message beyond the codec: (reason, why) or None
         self.peer_submaps: dict[str, dict[int, Message]] = defaultdict(dict)
@@ -57,6 +60,10 @@ class PeerInbox:
         if msg.header.keyframe_id in self.peer_submaps.get(sender, {}):
             self._drop("RepeatedKeyframe", f"{sender}'s keyframe {msg.header.keyframe_id} again")
             return
+        if not self._take(sender, t):
+            self._drop("RateLimited", f"{sender}'s keyframe {msg.header.keyframe_id}: over "
+                                      f"{self.max_per_s:g} submaps a second")
+            return
         if (unfit := self.check(msg)) is not None:
             self._drop(unfit[0], f"{sender}'s keyframe {msg.header.keyframe_id}: {unfit[1]}")
             return
@@ -69,6 +76,16 @@ class PeerInbox:
             return
         self.peer_submaps[sender][msg.header.keyframe_id] = msg
         self.journal.message(sender, payload, t)
+
+    def _take(self, sender: str, t: float) -> bool:
+        """A token of ``sender``'s budget, if one is left: a bucket of ``BURST_S`` seconds' worth (what a
+        link down for a minute delivers at once when it recovers), refilled at ``max_per_s``."""
+        size = self.max_per_s * BURST_S
+        tokens, then = self._budget.get(sender, (size, t))
+        tokens = min(size, tokens + max(t - then, 0.0) * self.max_per_s)
+        ok = tokens >= 1
+        self._budget[sender] = (tokens - ok, max(t, then))
+        return ok
 
     def _drop(self, reason: str, what: str) -> None:
         self.rejected[reason] += 1

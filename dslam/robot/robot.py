@@ -50,7 +50,8 @@ class Robot:
         self.map = make_map(name, cfg.mapping)
         self.publisher = Publisher(name, cfg.comm, bus)
         self.inbox = PeerInbox(name, cfg.comm.send, bus, self._on_peer_message, NullJournal(),
-                               team={r.name for r in cfg.robots}, check=self._unfit)
+                               team={r.name for r in cfg.robots}, check=self._unfit,
+                               max_per_s=cfg.comm.max_submaps_per_s)
         self.journal = NullJournal()  # a networked robot journals what builds its state (robot.journal)
         self.joined_at_s: float | None = None  # robot clock at the first keyframe placed in the shared frame
         self.failures: list[str] = []  # parts that failed (reported in summary.json; outputs still written)
