@@ -132,7 +132,11 @@ def test_forged_numbers_from_a_key_holder_keep_the_bookkeeping_bounded():
     forged._control(EnvKind.HEARTBEAT, __import__("struct").pack("<QQ", 0, (1 << 64) - 1))  # first = 0
     b.tick(now=1e9)
     gaps = b.peers["a"].missing(256, 100000)
-    assert len(gaps) <= 256 and _bounded(b.peers["a"]) and b.counts["stale"] >= 1
+    # numbers whose start time lies centuries ahead are forged: dropped, and "a" is still heard
+    assert len(gaps) <= 256 and _bounded(b.peers["a"]) and b.counts["future"] == 2
+    a.send("submap", b"still heard")
+    wire.flush()
+    assert got[-1].payload == b"still heard"
 
 
 def test_replayed_and_repeated_nacks_resend_once_within_a_budget():

@@ -15,7 +15,10 @@ Nothing a peer sends makes the bookkeeping grow without bound (issue 18): a numb
 (``stale``); the numbers still missing are at most ``reorder_window`` below and ``max_gap`` above what
 was seen, and a NACK lists at most ``max_nack`` of them. Control messages (NACK, HEARTBEAT) carry their
 own increasing number per sender, so a replayed one is dropped (``replayed``); a NACK's numbers are
-resent once each, within a budget of ``resend_per_s`` per requesting peer (``resend_over_budget``).
+resent once each, within a budget of ``resend_per_s`` per requesting peer (``resend_over_budget``). A
+number is a start time in its top bits, so one whose time lies more than ``max_future_s`` ahead is forged
+and dropped (``future``): else one forged packet numbered near 2^64 would make every later genuine number
+look like a replay of an older incarnation.
 """
 
 from __future__ import annotations
@@ -45,6 +48,8 @@ class ReliableParams(BaseModel):
     max_gap: int = Field(100000, ge=1)
     reorder_window: int = Field(4096, ge=0, description="numbers accepted below a peer's first one")
     resend_per_s: float = Field(2000.0, gt=0, description="messages resent per second to one peer")
+    max_future_s: float = Field(86400.0, gt=0, description="a number whose start time (its top bits) lies "
+                                "further ahead of our clock is forged (future); clocks agree to a day")
 
 
 @dataclass
@@ -180,6 +185,8 @@ class ReliableEndpoint:
                     self._resend(env.sender, seqs)
             elif env.kind is EnvKind.HEARTBEAT:
                 first, latest = struct.unpack("<QQ", env.payload)
+                if self._from_the_future(latest) or first > latest:
+                    return
                 peer = self._peer(env.sender, latest)
                 peer.announced = max(peer.announced, latest)
                 if not peer.begins_at(first, self.p.reorder_window):
@@ -195,6 +202,12 @@ class ReliableEndpoint:
             last = self.counts[reason] == LOGGED_PER_REASON
             log.warning("%s: dropped %s%s", self.name, what, " (further ones counted only)" if last else "")
 
+    def _from_the_future(self, seq: int) -> bool:
+        if (seq >> 20) / 1000.0 > time.time() + self.p.max_future_s:
+            self.counts["future"] += 1
+            return True
+        return False
+
     def _peer(self, sender: str, seq: int) -> _Peer:
         peer = self.peers.get(sender)
         if peer is None or seq - max(peer.floor, peer.announced, *peer.above) > self.p.max_gap:
@@ -202,6 +215,8 @@ class ReliableEndpoint:
         return peer
 
     def _data(self, env: Envelope) -> None:
+        if self._from_the_future(env.seq):
+            return
         peer = self._peer(env.sender, env.seq)
         if peer.seen(env.seq):
             self.counts["duplicate"] += 1

@@ -17,13 +17,14 @@ from __future__ import annotations
 import json
 import logging
 import queue
+import threading
 import time
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from dslam.comm.bus import Bus, BusStats, Callback, Record, Status
-from dslam.comm.envelope import Envelope, TeamCipher
+from dslam.comm.envelope import MAX_ENVELOPE_BYTES, Envelope, TeamCipher
 from dslam.comm.inprocess import LinkParams
 from dslam.comm.reliable import CONTROL_TOPIC, ReliableEndpoint, ReliableParams
 
@@ -41,6 +42,8 @@ class ZenohParams(BaseModel):
     links: dict[str, LinkParams] = Field(default_factory=dict,
                                          description="per sending robot, overrides `link`")
     seed: int = 0
+    rx_budget_bytes: int = Field(64 << 20, ge=1 << 20, description="received bytes waiting to be handled; "
+                                 "past it what arrives is dropped (rx_overflow)")
 
 
 def _session(p: ZenohParams):
@@ -59,6 +62,7 @@ class ZenohBus(Bus):
         self.robot, self.p = robot, params
         self._stats = BusStats()
         self._rx: queue.Queue[bytes] = queue.Queue()
+        self._rx_bytes, self._rx_lock = 0, threading.Lock()  # bytes waiting in _rx (Zenoh's thread adds)
         self._subs: dict[str, list[Callback]] = {}
         self._rng = np.random.default_rng(params.seed)
         self.latency_s: list[float] = []
@@ -72,7 +76,13 @@ class ZenohBus(Bus):
 
     # -- transport -----------------------------------------------------------------------------------
     def _on_sample(self, sample) -> None:  # Zenoh's thread
-        self._rx.put(sample.payload.to_bytes())
+        data = sample.payload.to_bytes()
+        with self._rx_lock:  # a flood waits in a bounded queue, never an unbounded one
+            if len(data) > MAX_ENVELOPE_BYTES or self._rx_bytes + len(data) > self.p.rx_budget_bytes:
+                self.endpoint.counts["rx_overflow"] += 1
+                return
+            self._rx_bytes += len(data)
+        self._rx.put(data)
 
     def _put(self, topic: str, data: bytes) -> None:
         link = self.p.links.get(self.robot, self.p.link)
@@ -123,6 +133,8 @@ class ZenohBus(Bus):
                 data = self._rx.get_nowait()
             except queue.Empty:
                 break
+            with self._rx_lock:
+                self._rx_bytes -= len(data)
             self.endpoint.on_raw(data)
 
     def linger(self, seconds: float, t: float, speed: float = 1.0) -> None:
