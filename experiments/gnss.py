@@ -49,8 +49,9 @@ def _per_robot(s: dict, key: str, digits: int = 2) -> str:
 
 def table(summaries: dict, command: str) -> str:
     rows = [f"# GNSS-prior mode\n\n`{command}`\n",
-            "| condition | ATE joint [m] | ATE own frame [m] | joined shared frame at [s] "
-            "| loops accepted / false | back-end step mean [ms] |", "|" + "---|" * 6]
+            "| condition | ATE joint [m] | odometry placed alike, joint [m] | ATE own frame [m] "
+            "| joined shared frame at [s] | loops accepted / false | back-end step mean [ms] |",
+            "|" + "---|" * 7]
     for name, (label, _) in CONDITIONS.items():
         s = summaries.get(name)
         if s is None:
@@ -58,21 +59,25 @@ def table(summaries: dict, command: str) -> str:
         loops = s.get("loops", {})
         steps = s.get("timing", {}).get("backend_step_ms", {})
         step = ", ".join(f"{n} {fmt(steps.get(n, {}).get('mean'))}" for n in s["robots"])
-        rows.append(f"| {label} | {_per_robot(s, 'ate_joint_rmse_m')} | {_per_robot(s, 'ate_rmse_m')} | "
+        rows.append(f"| {label} | {_per_robot(s, 'ate_joint_rmse_m')} | "
+                    f"{_per_robot(s, 'odometry_ate_joint_rmse_m')} | {_per_robot(s, 'ate_rmse_m')} | "
                     f"{_per_robot(s, 'joined_shared_frame_at_s', 1)} | {loops.get('accepted', 'n/a')} / "
                     f"{loops.get('false_positive', 'n/a')} | {step} |")
     rows.append("\nThe paper initialises its robots with RTK and reports 3.0 / 3.98 m on real KITTI-08 (its "
                 "GNSS use is the initial relative pose only). Here the fixes are simulated from the ground "
                 "truth (white Gaussian noise, a fix with every scan, none lost), every keyframe's fix "
-                "enters the back end and every submap carries its fix. \"joined at\": the robot clock of "
-                "the first keyframe placed in the shared frame (n/a where a run predates that field; "
-                "without GNSS a robot joins at its first accepted loop). ![](gnss.png)\n")
+                "enters the back end and every submap carries its fix; a peer's fixes move `e` (the "
+                "default). \"Odometry placed alike\": each robot's odometry with the run's final frame "
+                "transform. \"joined at\": the robot clock of the first keyframe placed in the shared "
+                "frame (without GNSS a robot joins at its first accepted loop). ![](gnss.png)\n")
     return "\n".join(rows)
 
 
 def main(argv=None) -> None:
-    a = parser(__doc__, "ablation").parse_args(argv)
-    summaries = run_conditions(conditions(a.config, extra(a)), a.runs, a.workers)
+    ap = parser(__doc__, "ablation")
+    ap.add_argument("--cached", action="store_true", help="the table of the finished runs only, run nothing")
+    a = ap.parse_args(argv)
+    summaries = run_conditions(conditions(a.config, extra(a)), a.runs, a.workers, cached_only=a.cached)
     publish(a.out, "gnss", table(summaries, command_line()))
     shared_frame_panels({label: a.runs / n for n, (label, _) in CONDITIONS.items()
                          if n != "gnss_rtk_odompose"}, a.out / "gnss.png")

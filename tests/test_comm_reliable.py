@@ -174,3 +174,11 @@ def test_payloads_are_encrypted_under_a_key_of_the_team_key_and_the_team_name():
         open_envelope(sealed, bravo)  # same key, another team
     with pytest.raises(Malformed, match="version 1"):
         open_envelope(b"DSE1" + sealed[4:], alpha)
+
+
+def test_no_state_is_kept_for_a_sender_outside_the_team():
+    b = ReliableEndpoint("b", KEY, lambda t, d: None, lambda e: None, first_seq=5000, members={"a", "b"})
+    for k in range(50):  # fifty made-up names, with the key
+        stranger = ReliableEndpoint(f"x{k}", KEY, lambda t, d: b.on_raw(d), lambda e: None, first_seq=10)
+        stranger.send("submap", b"?")
+    assert b.peers == {} and b.counts["UnknownSender"] == 50

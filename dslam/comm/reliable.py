@@ -119,8 +119,9 @@ class ReliableEndpoint:
 
     def __init__(self, name: str, key: bytes, raw_send: Callable[[str, bytes], None],
                  deliver: Callable[[Envelope], None], params: ReliableParams = ReliableParams(),
-                 first_seq: int | None = None):
+                 first_seq: int | None = None, members: set[str] | None = None):
         self.name, self.key, self.raw_send, self.deliver, self.p = name, key, raw_send, deliver, params
+        self.members = members  # the team's robots: no state is kept for any other sender (None: any)
         self.seq = int(time.time() * 1000) << 20 if first_seq is None else first_seq
         self.first_seq = self.seq + 1
         self.history: OrderedDict[int, tuple[str, bytes]] = OrderedDict()  # seq -> (topic, sealed bytes)
@@ -170,6 +171,9 @@ class ReliableEndpoint:
             self._dropped(type(e).__name__, f"an envelope: {e}")
             return
         if env.sender == self.name:
+            return
+        if self.members is not None and env.sender not in self.members:
+            self._dropped("UnknownSender", f"a message from {env.sender}, not in the team")
             return
         if env.kind is not EnvKind.DATA:
             if env.seq <= self._ctl_seen.get(env.sender, -1):

@@ -58,7 +58,7 @@ def _session(p: ZenohParams):
 
 
 class ZenohBus(Bus):
-    def __init__(self, robot: str, params: ZenohParams, key: bytes):
+    def __init__(self, robot: str, params: ZenohParams, key: bytes, members: set[str] | None = None):
         self.robot, self.p = robot, params
         self._stats = BusStats()
         self._rx: queue.Queue[bytes] = queue.Queue()
@@ -70,7 +70,8 @@ class ZenohBus(Bus):
         self.session = _session(params)
         self._publishers: dict[str, object] = {}
         cipher = TeamCipher(key, params.team)  # the team's name enters the key: teams never mix
-        self.endpoint = ReliableEndpoint(robot, cipher, self._put, self._deliver, params.reliable)
+        self.endpoint = ReliableEndpoint(robot, cipher, self._put, self._deliver, params.reliable,
+                                         members=members)
         self._declared = {CONTROL_TOPIC}
         self._zsubs = [self.session.declare_subscriber(f"{params.team}/*/{CONTROL_TOPIC}", self._on_sample)]
 

@@ -76,7 +76,8 @@ def run_robot(cfg: DslamConfig, name: str, out: str | Path, progress: Progress =
     write_config(cfg, out / "config.yaml")
     views = _views(cfg, name)
     view = views[name]
-    bus = ZenohBus(name, cfg.comm.zenoh, team_key(cfg.comm.auth.key, cfg.comm.auth.key_env))
+    bus = ZenohBus(name, cfg.comm.zenoh, team_key(cfg.comm.auth.key, cfg.comm.auth.key_env),
+                   members={r.name for r in cfg.robots})
     ckpt = out / "checkpoint"
     for stale in (ROBOTS, TRUTH):  # an earlier run's result must not stand for this one's
         shutil.rmtree(out / stale, ignore_errors=True)
