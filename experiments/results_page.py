@@ -209,12 +209,14 @@ verified candidate.
   [docs/datasets.md](../docs/datasets.md)): on the procedural route, with a perfectly flat ground, KISS-ICP
   came up 17 % short over 117 m, because the scan rings on the ground move with the sensor; with rough
   verges and a little suspension pitch and roll, 0.1 % over the same 117 m.
-- **GNSS, RTK + loops in the default mode** (a peer's fixes move `e`; the condition that [gnss.md](#gnssmd)
-  does not list), from `python experiments/gnss.py` as committed in e9f532a: ATE joint r0 0.09, r1 0.15 m;
-  ATE own frame r0 0.08, r1 0.14 m; r1 joined the shared frame at 4.5 s; 85 / 0 loops; back-end step mean r0
-  1.73, r1 1.89 ms. Held `e` with loops gives 1.07 / 0.37 m; without loops the held mode is the better one
-  (0.03 / 0.08 m against 0.18 / 0.44 m): neither mode is right in both cases, and a standard receiver (1.5 m
-  / 3 m) does worse than no GNSS, so the mode is not finished.
+- **GNSS on `realism: kitti`, and a peer's sent pose** ([gnss.md](#gnssmd), `python experiments/gnss.py
+  --workers 2` at commit 4d9fd68). Replaying the RTK run's recorded back-end inputs
+  (`experiments/backend_timing.py`'s replay, sliding window with its pass): the default 0.53 / 0.15 m;
+  with a peer's fixes holding `e`, 0.46 / 0.72 m; with loop roll and pitch at 0.01 rad (three times
+  tighter than their measured residuals) 0.41 / 0.13 m. What limits r0 is a rotation of r1's frame
+  against r0's of 3.8 / 7.8 mrad (roll / pitch): each robot's estimates at sending differ from its final
+  trajectory by 2.7 / 2.6 mrad (r0's loop keyframes) and 2.4 / 11 mrad (r1's), 0.24 m median, and one
+  rigid frame transform is fitted to the sent poses.
 - **The effects one at a time on 04** (`python experiments/realism.py --sequences 04 --effects-on 04
   --workers 2 --out <folder>`; 04 is a straight road, 271 frames, and 2.5 times its published drift):
   0.89 % with everything on (KISS-ICP on the real scans: 0.36 %). Switched off one at a time: the
