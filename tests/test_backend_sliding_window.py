@@ -106,3 +106,40 @@ def test_after_the_last_pass_trajectory_and_frame_transforms_are_the_global_grap
     assert not np.allclose(online, sw.frame_transform("r1"), atol=1e-6)
     est, ref = sw.trajectory(), gl.trajectory()
     assert max(np.abs(est[k] - ref[k]).max() for k in ref) < 1e-6
+
+
+def test_a_smoother_that_throws_falls_back_on_the_global_graph_and_the_robot_goes_on():
+    """The N = 4 procedural team once died on gtsam 4.3's "Asking to remove variables from the variable
+    index that are not unused" (a known IncrementalFixedLagSmoother bug on factor removal)."""
+    from dslam.backend.global_graph import GlobalGraph
+    from dslam.backend.replay import replay
+
+    own, T_frames, peer_world, peer_odom = _truth()
+    sw = SlidingWindow(SlidingWindowParams(window_keyframes=10))
+
+    class Failing:  # the smoother, throwing at its 15th update as gtsam 4.3's did
+        def __init__(self, real):
+            self.real, self.calls = real, 0
+
+        def update(self, *a):
+            self.calls += 1
+            if self.calls == 15:
+                raise ValueError("Asking to remove variables from the variable index that are not unused")
+            return self.real.update(*a)
+
+        def __getattr__(self, name):
+            return getattr(self.real, name)
+
+    sw.smoother = Failing(sw.smoother)
+    for k, T in enumerate(own):
+        sw.add_keyframe(k, T)
+        if k in (12, 20, 26):
+            j = len(own) - 1 - k
+            sw.add_loop("r1", k, peer_odom[j], inv(own[k]) @ peer_world[j], j=j, loop_id=("r1", k, j))
+    sw.remove_loop(("r1", 20, len(own) - 21))  # removal goes on through the global graph too
+    sw.finish()
+    assert sw.broken.startswith("ValueError") and len(sw.trajectory()) == len(own)
+    reference = replay(sw.inputs, GlobalGraph())  # what the global baseline makes of the same inputs
+    assert all(np.allclose(sw.trajectory()[k], reference.trajectory()[k], atol=1e-6) for k in range(len(own)))
+    err = inv(T_frames) @ sw.frame_transform("r1")
+    assert np.linalg.norm(err[:2, 3]) < 0.05

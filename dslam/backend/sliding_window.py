@@ -17,10 +17,17 @@ take; the window itself stays the online estimate. A later loop's re-entry prior
 keyframe at the corrected estimate (the past is taken as fixed, as always; the window's marginal prior
 still holds the past it left). When the data ends (:meth:`finish`), a last pass answers for every
 keyframe and for the frame transforms. Without ``global_pass``, this is the paper's window alone.
+
+gtsam 4.3's ``IncrementalFixedLagSmoother`` can throw on some combinations of factor removal (a loop PCM
+dropped) and marginalisation ("Asking to remove variables from the variable index that are not unused";
+borglab/gtsam#1679, #2478, #2479, fixed after 4.3), and the smoother is unusable after. Then the window
+falls back on the global graph (:attr:`broken` says why, and the robot's result reports it): every input
+so far is replayed into it and every step after is its step, so the robot goes on as the global baseline.
 """
 
 from __future__ import annotations
 
+import logging
 import time
 
 import gtsam
@@ -30,6 +37,8 @@ from pydantic import Field
 from dslam.backend.global_pass import GlobalPass
 from dslam.backend.graph import PoseGraphBackend
 from dslam.backend.params import GraphParams, Sigmas, _six, diagonal, isam2_params
+
+log = logging.getLogger(__name__)
 
 
 class SlidingWindowParams(GraphParams):
@@ -52,9 +61,15 @@ class SlidingWindow(PoseGraphBackend):
         p = self.params
         self.pass_ = GlobalPass(p, p.global_pass_every) if p.global_pass else None
         self.final = False  # the robot's data has ended and a last pass answers for the whole graph
+        self.broken: str | None = None  # why the smoother failed, once it has: the global graph answers
 
     def in_window(self, k: int) -> bool:
         return self.latest - k < self.params.window_keyframes - 1 and k in self.odom
+
+    @property
+    def answering(self) -> bool:
+        """Whether the global graph answers for everything (the last pass ran, or the smoother broke)."""
+        return self.final or self.broken is not None
 
     # -- the global pass -----------------------------------------------------------------------------
     def add_keyframe(self, k, T_odom_kf, gnss=None) -> None:
@@ -74,6 +89,8 @@ class SlidingWindow(PoseGraphBackend):
     def finish(self) -> None:
         """A last pass over every input, if any pass ran: then the whole trajectory and the frame
         transforms are the global graph's, consistent with one another."""
+        if self.broken is not None:
+            return
         if self.pass_ is None or not (self.pass_.due or self.pass_.passes):
             return
         self.pass_.due = True
@@ -82,10 +99,10 @@ class SlidingWindow(PoseGraphBackend):
         self.final = True
 
     def frame_transform(self, peer: str):
-        return self.pass_.graph.frame_transform(peer) if self.final else super().frame_transform(peer)
+        return self.pass_.graph.frame_transform(peer) if self.answering else super().frame_transform(peer)
 
     def enu_transform(self):
-        return self.pass_.graph.enu_transform() if self.final else super().enu_transform()
+        return self.pass_.graph.enu_transform() if self.answering else super().enu_transform()
 
     def _reached_outside(self, outside: bool) -> None:
         if outside and self.pass_ is not None:
@@ -93,7 +110,7 @@ class SlidingWindow(PoseGraphBackend):
             self._maybe_pass()
 
     def _maybe_pass(self, final: bool = False) -> None:
-        if self.pass_ is None or not self.pass_.ready(self.latest, final):
+        if self.broken is not None or self.pass_ is None or not self.pass_.ready(self.latest, final):
             return
         t0 = time.perf_counter()
         start = self.latest - self.params.window_keyframes + 1  # the window's keyframes (see _refresh)
@@ -104,7 +121,7 @@ class SlidingWindow(PoseGraphBackend):
         self.step_keyframes.append(len(self.odom))
 
     def _own_key(self, i, graph, values, stamps) -> int:
-        if self.in_window(i):
+        if self.in_window(i) or self.broken is not None:
             return X(i)
         key = self._fresh(R)  # left the window: re-enter as a fresh variable held at its last estimate
         graph.add(gtsam.PriorFactorPose3(key, gtsam.Pose3(self.estimate[i]), self.REENTRY))
@@ -113,15 +130,28 @@ class SlidingWindow(PoseGraphBackend):
         return key
 
     def _solve(self, graph, values, stamps, remove) -> list[int]:
-        for key in self._frames:  # keep the frame transforms in the window
-            stamps[key] = float(self.latest)
-        self.smoother.update(graph, values, stamps, remove)
-        return list(self.smoother.getISAM2Result().getNewFactorsIndices())
+        if self.broken is None:
+            for key in self._frames:  # keep the frame transforms in the window
+                stamps[key] = float(self.latest)
+            try:
+                self.smoother.update(graph, values, stamps, remove)
+                return list(self.smoother.getISAM2Result().getNewFactorsIndices())
+            except (RuntimeError, ValueError, IndexError) as e:
+                self.broken = f"{type(e).__name__}: {e}"
+                log.error("sliding window failed at keyframe %d (%s); the global graph goes on in its place",
+                          self.latest, self.broken)
+                if self.pass_ is None:
+                    self.pass_ = GlobalPass(self.params, self.params.global_pass_every)
+        self.pass_.run(self.inputs, self.latest)  # every input so far, this one included
+        return list(range(graph.size()))  # removal goes through the replayed events, not these indices
 
     def _values(self) -> gtsam.Values:
-        return self.smoother.calculateEstimate()
+        return self.pass_.graph._values() if self.broken is not None else self.smoother.calculateEstimate()
 
     def _refresh(self, est) -> None:
+        if self.broken is not None:
+            self.estimate.update(self.pass_.graph.trajectory())
+            return
         # only the window moves; keyframes that left it keep the estimate they left with
         for k in range(max(0, self.latest - self.params.window_keyframes + 1), self.latest + 1):
             if est.exists(X(k)):
@@ -131,5 +161,7 @@ class SlidingWindow(PoseGraphBackend):
         return self.smoother.getFactors()
 
     def _removable(self, idx) -> bool:
+        if self.broken is not None:
+            return True
         factors = self.smoother.getFactors()
         return all(i < factors.size() and factors.exists(i) for i in idx)

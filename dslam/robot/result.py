@@ -38,7 +38,8 @@ def robot_result(robot, extra: dict) -> RobotResult:
     counters = {"frames": len(front.times), "keyframes": len(kfs), "empty_frames": front.empty_frames,
                 "points_per_scan": front.points_total / max(len(front.times), 1),
                 **robot.inbox.counts(), **robot.sync.counts(), "joined_shared_frame_at_s": robot.joined_at_s}
-    counters["failures"] = list(robot.failures)
+    broken = getattr(robot.backend, "broken", None)  # the sliding window fell back on the global graph
+    counters["failures"] = list(robot.failures) + ([f"sliding window: {broken}"] if broken else [])
     frame = robot.shared_frame()
     counters["shared_frame_hops"] = None if frame is None else frame.hops
     counters["shared_frame_via"] = robot.frames.via if frame is not None and frame.hops else None
