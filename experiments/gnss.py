@@ -80,7 +80,7 @@ def main(argv=None) -> None:
     summaries = run_conditions(conditions(a.config, extra(a)), a.runs, a.workers, cached_only=a.cached)
     publish(a.out, "gnss", table(summaries, command_line()))
     shared_frame_panels({label: a.runs / n for n, (label, _) in CONDITIONS.items()
-                         if n != "gnss_rtk_odompose"}, a.out / "gnss.png")
+                         if n != "gnss_rtk_odompose" and n in summaries}, a.out / "gnss.png")
 
 
 if __name__ == "__main__":
