@@ -83,6 +83,14 @@ odometry.registration.max_num_threads=1`, at commit 7014ad5): r2 meets only r1, 
 shared frame, r2 through r1 from its 111.6 s on (issue 16's transitive frame). Joint ATE r0 / r1 / r2
 3.55 / 2.19 / 5.11 m, against 3.76 / 1.80 / 4.94 m for odometry placed with the same frames; 73 loops
 between robots and 5 own, none false.
+
+GNSS on `kitti` ([gnss.md](#gnssmd), at commit 4d9fd68), with the submaps carrying each robot's
+estimate (the peer re-sending its corrected path, so that one rigid frame transform places it): a standard
+receiver (1.5 m) with loops gives joint ATE 0.81 / 0.71 m against 3.13 / 2.60 m with loops alone; RTK
+with loops 0.53 / 0.15 m (issue 16's goal: 0.15 m each), against 7.08 / 3.26 m with the odometry pose
+sent. What keeps r0 at 0.53 m is below under [Measurements outside the experiment
+tables](#other-measurements). Without GNSS the pose sent changes nothing (3.14 / 2.61 m).
+
 [pr_curves.md](#pr_curvesmd), now on `kitti`, is where RING's threshold comes from: its recall is
 highest (0.425) from 0.94 down, so 0.85 loses no revisit; ICP and PCM, not the threshold, keep the
 false matches out.
