@@ -182,3 +182,31 @@ def test_no_state_is_kept_for_a_sender_outside_the_team():
         stranger = ReliableEndpoint(f"x{k}", KEY, lambda t, d: b.on_raw(d), lambda e: None, first_seq=10)
         stranger.send("submap", b"?")
     assert b.peers == {} and b.counts["UnknownSender"] == 50
+
+
+def test_review_findings_forged_control_numbers_old_captures_and_gaps_never_filled():
+    import struct
+    import time
+
+    b = ReliableEndpoint("b", KEY, lambda t, d: None, lambda e: None, first_seq=5000)
+    a = ReliableEndpoint("a", KEY, lambda t, d: b.on_raw(d), lambda e: None, first_seq=1000)
+    forger = ReliableEndpoint("a", KEY, lambda t, d: b.on_raw(d), lambda e: None, first_seq=1000)
+    forger.ctl_seq = (1 << 64) - 10  # a control number centuries ahead, under a's name
+    forger._control(EnvKind.HEARTBEAT, struct.pack("<QQ", 1001, 1001))
+    a.send("submap", b"x")
+    a.ctl_seq = int(time.time() * 1000) << 20  # a's own control numbers: its start time, as in a real run
+    a._control(EnvKind.HEARTBEAT, struct.pack("<QQ", 1001, 1001))
+    assert b.counts["future"] == 1 and b.counts["replayed"] == 0  # a's genuine heartbeat still taken
+    # a capture stamped an hour ago, replayed to a robot that has never heard its sender
+    c = ReliableEndpoint("c", KEY, lambda t, d: None, lambda e: None, first_seq=7000)
+    old = seal(Envelope(EnvKind.DATA, "a", 1001, time.time() - 3600, "submap", b"yesterday"), KEY)
+    c.on_raw(old)
+    assert c.counts["stale"] == 1 and c.peers == {}
+    # a gap the sender can no longer fill: given up once the window above it is full
+    got = []
+    d = ReliableEndpoint("d", KEY, lambda t, d_: None, got.append, ReliableParams(reorder_window=64), 9000)
+    e = ReliableEndpoint("e", KEY, lambda t, data: None if e.seq == 3002 else d.on_raw(data), lambda x: None,
+                         first_seq=3000)
+    for _ in range(200):
+        e.send("submap", b".")
+    assert d.counts["lost"] == 1 and len(d.peers["e"].above) <= 64 and len(got) == 199

@@ -63,3 +63,16 @@ def test_strangers_repeats_and_messages_the_robot_fails_on_are_dropped_counted_a
     assert calls == [3, 7, 8] and journal.messages == [("r1", 1.1), ("r1", 1.4)]
     assert inbox.rejected == {"UnknownSender": 1, "RepeatedKeyframe": 50, "HandlerError": 1}
     assert inbox.counts()["submaps_received"] == {"r1": 2}
+
+
+def test_two_variants_of_one_keyframe_are_both_taken():
+    from dslam.comm.messages import Submap2D
+
+    kinds = []
+    inbox = PeerInbox("r0", [Variant.D25], InProcessBus(), lambda s, m, t: kinds.append(type(m).__name__),
+                      NullJournal())
+    two_d = encode(Submap2D(Header("r1", 3, 1.0, np.eye(4)), 1.0, np.zeros((8, 8), np.int8)))
+    inbox.on_payload("r1", two_d, 1.0)
+    inbox.on_payload("r1", _submap(kf=3), 1.0)
+    inbox.on_payload("r1", _submap(kf=3), 1.1)  # the same variant again: a repeat
+    assert kinds == ["Submap2D", "Submap25D"] and inbox.rejected == {"RepeatedKeyframe": 1}

@@ -90,3 +90,20 @@ def test_a_torn_tail_is_cut_and_what_came_after_the_last_mark_is_not_replayed(tm
     assert len(list(read_journal(tmp_path, upto=upto))) == 8  # the stale keyframe and message are not read
     Journal(tmp_path, truncate_to=upto).close()  # resuming cuts them off, so a second resume cannot see them
     assert len(list(read_journal(tmp_path))) == 8
+
+
+def test_review_findings_a_corrupt_marked_record_is_an_error_and_a_stateless_resume_starts_afresh(tmp_path):
+    import pytest
+
+    from dslam.robot.journal import Journal, JournalError, read_journal
+
+    good = _journal(tmp_path)
+    bad = bytearray(good)
+    bad[-3] ^= 1  # inside the last record: within a mark, that is disk corruption, not a torn write
+    (tmp_path / "journal.bin").write_bytes(bytes(bad))
+    with pytest.raises(JournalError, match="checksum"):
+        list(read_journal(tmp_path, upto=len(bad)))
+    # a crash before the first mark: no state; resuming starts the journal afresh (truncate_to=0)
+    (tmp_path / "journal.bin").write_bytes(good[:-7])
+    Journal(tmp_path, truncate_to=0).close()
+    assert list(read_journal(tmp_path)) == []

@@ -90,6 +90,8 @@ class SlidingWindow(PoseGraphBackend):
         """A last pass over every input, if any pass ran: then the whole trajectory and the frame
         transforms are the global graph's, consistent with one another."""
         if self.broken is not None:
+            self.pass_.run(self.inputs, self.latest)  # inputs that made no step of their own
+            self.estimate.update(self.pass_.graph.trajectory())
             return
         if self.pass_ is None or not (self.pass_.due or self.pass_.passes):
             return

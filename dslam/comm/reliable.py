@@ -18,7 +18,10 @@ own increasing number per sender, so a replayed one is dropped (``replayed``); a
 resent once each, within a budget of ``resend_per_s`` per requesting peer (``resend_over_budget``). A
 number is a start time in its top bits, so one whose time lies more than ``max_future_s`` ahead is forged
 and dropped (``future``): else one forged packet numbered near 2^64 would make every later genuine number
-look like a replay of an older incarnation.
+look like a replay of an older incarnation. On first contact with a sender, a message stamped more than
+``max_age_s`` ago is a replayed capture (``stale``). A gap that is never filled (the sender no longer
+holds the message) is given up once ``reorder_window`` numbers above it were seen (``lost``), so the
+numbers seen above the floor stay bounded too.
 """
 
 from __future__ import annotations
@@ -48,8 +51,10 @@ class ReliableParams(BaseModel):
     max_gap: int = Field(100000, ge=1)
     reorder_window: int = Field(4096, ge=0, description="numbers accepted below a peer's first one")
     resend_per_s: float = Field(2000.0, gt=0, description="messages resent per second to one peer")
-    max_future_s: float = Field(86400.0, gt=0, description="a number whose start time (its top bits) lies "
-                                "further ahead of our clock is forged (future); clocks agree to a day")
+    max_future_s: float = Field(300.0, gt=0, description="a number whose start time (its top bits) lies "
+                                "further ahead of our clock is forged (future); clocks agree to minutes")
+    max_age_s: float = Field(300.0, gt=0, description="on first contact, a message stamped longer ago is "
+                             "a replayed capture (stale)")
 
 
 @dataclass
@@ -86,6 +91,14 @@ class _Peer:
         while self.floor + 1 in self.above:
             self.floor += 1
             self.above.discard(self.floor)
+
+    def give_up_gap(self) -> int:
+        """Move the floor over the lowest gap (its numbers are counted lost); how many numbers it held."""
+        lowest = min(self.above)
+        lost = lowest - self.floor - 1
+        self.floor = lowest - 1
+        self.add(lowest)  # moves the floor on over it and what follows it contiguously
+        return lost
 
     def missing(self, limit: int, span: int) -> list[int]:
         """Up to ``limit`` numbers not seen, lowest first, at most ``span`` above the floor."""
@@ -176,6 +189,8 @@ class ReliableEndpoint:
             self._dropped("UnknownSender", f"a message from {env.sender}, not in the team")
             return
         if env.kind is not EnvKind.DATA:
+            if self._from_the_future(env.seq):
+                return
             if env.seq <= self._ctl_seen.get(env.sender, -1):
                 self.counts["replayed"] += 1
                 return
@@ -221,6 +236,9 @@ class ReliableEndpoint:
     def _data(self, env: Envelope) -> None:
         if self._from_the_future(env.seq):
             return
+        if env.sender not in self.peers and env.stamp < time.time() - self.p.max_age_s:
+            self.counts["stale"] += 1  # a capture replayed to a robot that has not heard the sender yet
+            return
         peer = self._peer(env.sender, env.seq)
         if peer.seen(env.seq):
             self.counts["duplicate"] += 1
@@ -229,6 +247,8 @@ class ReliableEndpoint:
             self.counts["stale"] += 1  # far older than our first contact: an earlier incarnation's
             return
         peer.add(env.seq)
+        if len(peer.above) > self.p.reorder_window:  # a gap nobody fills any more: give it up
+            self.counts["lost"] += peer.give_up_gap()
         self.counts["delivered"] += 1
         self.deliver(env)
 

@@ -93,7 +93,7 @@ def run_robot(cfg: DslamConfig, name: str, out: str | Path, progress: Progress =
         first = restore(robot, bus, ckpt, view.times) if resume else 0
         state = read_state(ckpt) if resume else None
         # only the journal up to the last mark counts: what came after is made or received again
-        robot.journal = journal = Journal(ckpt, truncate_to=state[3] if state else None)
+        robot.journal = journal = Journal(ckpt, truncate_to=state[3] if state else 0)
         net = cfg.comm.net
         time.sleep(0.5)  # let the sessions connect before the first submap
         wall0, cpu0 = time.monotonic() - (

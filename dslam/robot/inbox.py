@@ -36,6 +36,7 @@ class PeerInbox:
         self.team = team  # the robots a message may come from (None: any)
         self.check = check  # what the robot needs of a message beyond the codec: (reason, why) or None
         self.peer_submaps: dict[str, dict[int, Message]] = defaultdict(dict)
+        self._seen: dict[str, set] = defaultdict(set)  # per peer, (keyframe id, message kind) handled
         self.rejected: Counter[str] = Counter()
         for v in send_variants:
             bus.subscribe(name, TOPIC[v.kind], self.on_payload)
@@ -57,7 +58,7 @@ class PeerInbox:
         if self.team is not None and sender not in self.team:
             self._drop("UnknownSender", f"a message from {sender}, not in the team")
             return
-        if msg.header.keyframe_id in self.peer_submaps.get(sender, {}):
+        if (msg.header.keyframe_id, msg.kind) in self._seen[sender]:
             self._drop("RepeatedKeyframe", f"{sender}'s keyframe {msg.header.keyframe_id} again")
             return
         if not self._take(sender, t):
@@ -74,6 +75,7 @@ class PeerInbox:
             log.error("%s: failed on %s's keyframe %d (%s: %s); message dropped", self.name, sender,
                       msg.header.keyframe_id, type(e).__name__, e)
             return
+        self._seen[sender].add((msg.header.keyframe_id, msg.kind))
         self.peer_submaps[sender][msg.header.keyframe_id] = msg
         self.journal.message(sender, payload, t)
 

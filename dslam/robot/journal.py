@@ -179,7 +179,8 @@ def read_journal(folder: str | Path, upto: int | None = None):
                f"{len(body)} of its {n} bytes" if len(body) < n else
                "a checksum that does not match" if zlib.crc32(body) != crc else None)
         if bad is not None:
-            if i + _HEAD.size + n >= len(data):  # it reaches the end: a torn or corrupted tail
+            # it reaches the end: a torn or corrupted tail (up to a mark everything was synced: corruption)
+            if i + _HEAD.size + n >= len(data) and upto is None:
                 log.warning("journal: record %d at byte %d has %s; the journal ends before it", index, i,
                             bad)
                 return
