@@ -139,9 +139,10 @@ def plot(summaries: dict, sizes: list[int], entry_bytes: int, path: Path) -> Non
 def main(argv=None) -> None:
     ap = parser(__doc__, "scaling")
     ap.add_argument("--sizes", default="1,2,4,8")
+    ap.add_argument("--cached", action="store_true", help="the table of the finished runs only, run nothing")
     a = ap.parse_args(argv)
     sizes = [int(n) for n in a.sizes.split(",")]
-    summaries = run_conditions(conditions(sizes, extra(a)), a.runs, a.workers)
+    summaries = run_conditions(conditions(sizes, extra(a)), a.runs, a.workers, cached_only=a.cached)
     entry_bytes = descriptor_bytes()
     publish(a.out, "scaling", table(summaries, sizes, entry_bytes, command_line()))
     plot(summaries, sizes, entry_bytes, a.out / "scaling.png")
