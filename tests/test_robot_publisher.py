@@ -15,3 +15,28 @@ def test_a_keyframe_cloud_over_the_codec_limit_is_thinned_not_an_error():
     msgs = submap_messages(Header("r0", 0, 0.0, np.eye(4)), [kf], grid)
     back = decode(encode(msgs["3d"]))
     assert len(back.points) == MAX_POINTS
+
+
+def test_a_resumed_robot_sends_its_last_submaps_again(tiny_sim_static):
+    """A resumed robot is a new incarnation with nothing to resend on request: a submap a peer missed just
+    before the stop would be lost for good (issue 18 review). It sends its last keyframes' submaps again."""
+    from dslam.comm.inprocess import InProcessBus
+    from dslam.comm.messages import TOPIC, MsgKind
+    from dslam.config.loader import validate
+    from dslam.robot import Robot
+    from dslam.robot.publisher import RESEND_AFTER_RESUME
+
+    cfg = validate({"robots": [{"name": "r0", "start": 0, "stop": 60},
+                               {"name": "r1", "start": 0, "stop": 9}]})
+    bus, seen = InProcessBus(), []
+    bus.subscribe("r1", TOPIC[MsgKind.SUBMAP_25D], lambda s, p, t: seen.append(decode(p).header.keyframe_id))
+    robot = Robot("r0", cfg, bus)
+    robot.publisher.muted = True  # as while its checkpoint is replayed
+    for i in range(60):
+        robot.step(tiny_sim_static.frame(i))
+    bus.flush()
+    assert seen == [] and len(robot.keyframes) > RESEND_AFTER_RESUME
+    robot.publisher.muted = False
+    assert robot.publisher.resend_recent() == RESEND_AFTER_RESUME
+    bus.flush()
+    assert seen == [k.id for k in robot.keyframes[-RESEND_AFTER_RESUME:]]

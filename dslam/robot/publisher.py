@@ -3,7 +3,7 @@ the variants in ``comm.send`` go on the bus, those in ``comm.measure`` are only 
 
 from __future__ import annotations
 
-from collections import defaultdict
+from collections import defaultdict, deque
 
 import numpy as np
 
@@ -38,6 +38,9 @@ def within_limit(cloud: np.ndarray, limit: int = MAX_POINTS) -> np.ndarray:
     return cloud[np.linspace(0, len(cloud) - 1, limit).astype(int)]
 
 
+RESEND_AFTER_RESUME = 10  # keyframes whose submaps a resumed robot sends again
+
+
 class Publisher:
     def __init__(self, name: str, comm, bus: Bus):
         self.name, self.bus = name, bus
@@ -46,6 +49,10 @@ class Publisher:
         self.covariance = np.diag([comm.pose_sigma_rad**2] * 3 + [comm.pose_sigma_m**2] * 3)
         self.submap_bytes: dict[str, list[int]] = defaultdict(list)
         self.muted = False  # while a checkpoint is replayed: nothing is published
+        # the last keyframes' sent payloads (topic, bytes, time), kept while muted too: a robot resumed from
+        # its checkpoint sends them again, for the peers that missed them just before it stopped (a
+        # resumed robot is a new incarnation with nothing to resend on request); peers drop repeats
+        self.recent: deque[tuple[str, bytes, float]] = deque(maxlen=RESEND_AFTER_RESUME * len(self.send))
 
     def header(self, kf: Keyframe, T_odom_lidar: np.ndarray, frame: SharedFrame | None = None) -> Header:
         """The header of keyframe ``kf``'s submap, sent with pose ``T_odom_lidar`` and, once the robot has
@@ -57,5 +64,13 @@ class Publisher:
         for v in self.variants:
             data = encode(msgs[v.value])
             self.submap_bytes[v.value].append(len(data))
-            if v in self.send and not self.muted:
-                self.bus.publish(self.name, TOPIC[v.kind], data, t)
+            if v in self.send:
+                self.recent.append((TOPIC[v.kind], data, t))
+                if not self.muted:
+                    self.bus.publish(self.name, TOPIC[v.kind], data, t)
+
+    def resend_recent(self) -> int:
+        """Send the last keyframes' submaps again (after a resume); how many messages went out."""
+        for topic, data, t in self.recent:
+            self.bus.publish(self.name, topic, data, t)
+        return len(self.recent)
