@@ -14,6 +14,16 @@ from dataclasses import dataclass, field
 from enum import Enum
 
 Callback = Callable[[str, bytes, float], None]  # (sender, payload, delivery time in s)
+LOGGED_PER_REASON = 20  # drops of one reason logged one by one; the rest only counted
+
+
+def count_drop(counts, reason: str, logger, owner: str, what: str) -> None:
+    """Count a dropped message under ``reason`` in ``counts`` (a Counter) and log the first
+    ``LOGGED_PER_REASON`` of each reason: a flood is counted, not written to the log line by line."""
+    counts[reason] += 1
+    if counts[reason] <= LOGGED_PER_REASON:
+        last = counts[reason] == LOGGED_PER_REASON
+        logger.warning("%s: dropped %s%s", owner, what, " (further ones counted only)" if last else "")
 
 
 class Status(str, Enum):

@@ -35,11 +35,11 @@ from dataclasses import dataclass, field
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from dslam.comm.bus import count_drop
 from dslam.comm.envelope import Envelope, EnvelopeError, EnvKind, open_envelope, seal
 
 log = logging.getLogger(__name__)
 CONTROL_TOPIC = "ctl"
-LOGGED_PER_REASON = 20
 
 
 class ReliableParams(BaseModel):
@@ -214,12 +214,7 @@ class ReliableEndpoint:
             self._dropped("Malformed", f"a control message from {env.sender}: {e}")
 
     def _dropped(self, reason: str, what: str) -> None:
-        """Count a drop; log the first ``LOGGED_PER_REASON`` of each reason (a flood is counted, not
-        logged line by line)."""
-        self.counts[reason] += 1
-        if self.counts[reason] <= LOGGED_PER_REASON:
-            last = self.counts[reason] == LOGGED_PER_REASON
-            log.warning("%s: dropped %s%s", self.name, what, " (further ones counted only)" if last else "")
+        count_drop(self.counts, reason, log, self.name, what)
 
     def _from_the_future(self, seq: int) -> bool:
         if (seq >> 20) / 1000.0 > time.time() + self.p.max_future_s:

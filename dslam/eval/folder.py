@@ -66,7 +66,7 @@ def evaluate_folder(out: str | Path, files: dict[str, Path], plots: bool = True)
     run = read_run(out, [r.name for r in cfg.robots])
     for name, truth in truth_from_files(run, files).items():
         write_truth(out, name, truth)
-    run = read_run(out, [r.name for r in cfg.robots])
+        run.truth[name] = truth  # as read_run would now read it back
     write_exports(out, run, maps=False)  # the ground-truth trajectories beside the estimates
     summary_file = out / "summary.json"
     summary = json.loads(summary_file.read_text()) if summary_file.exists() else {}

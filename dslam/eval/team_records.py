@@ -46,7 +46,7 @@ def accepted_loops(run: Run) -> list[dict]:
             continue
         # the ICP fitness of the candidate each loop came from (the last one tried on that pair)
         fitness = {(c.own_kf, c.peer, c.peer_kf): c.fitness for c in det.candidates if c.in_pcm}
-        for peer in [name, *(p for p in det.peers if p != name)]:
+        for peer in det.sources(name):
             for loop in det.accepted(peer):
                 i, j, T = int(loop.i), int(loop.j), loop.T_own_peer
                 x, y, yaw = to_xyyaw(T)
@@ -68,7 +68,7 @@ def loop_counts(run: Run) -> dict:
         if det is None:
             continue
         inter = {"candidates": sum(c.peer != name for c in det.candidates),
-                 "accepted": sum(len(det.accepted(p)) for p in det.peers if p != name)}
+                 "accepted": sum(len(det.accepted(p)) for p in det.sources(name)[1:])}
         intra = {"candidates": sum(c.peer == name for c in det.candidates),
                  "accepted": len(det.accepted(name))}
         per_robot[name] = {**inter, "intra": intra}

@@ -47,11 +47,12 @@ def _views(cfg: DslamConfig, name: str):
     return {v.spec.name: v for v in views}
 
 
-def restore(robot: Robot, bus: ZenohBus, folder: Path, times) -> int:
-    """Rebuild ``robot`` from its checkpoint; returns the next frame to process (0 without one)."""
+def restore(robot: Robot, bus: ZenohBus, folder: Path, times) -> tuple[int, int]:
+    """Rebuild ``robot`` from its checkpoint; returns the next frame to process and the journal's length at
+    the last mark (0 and 0 without a checkpoint)."""
     state = read_state(folder)
     if state is None:
-        return 0
+        return 0, 0
     next_frame, poses, peers, journal_bytes = state
     robot.publisher.muted = True
     for record in read_journal(folder, upto=journal_bytes):
@@ -66,7 +67,7 @@ def restore(robot: Robot, bus: ZenohBus, folder: Path, times) -> int:
     robot.front.resume(poses[:next_frame], times[:next_frame])
     restore_peers(bus.endpoint, peers)
     log.info("%s: resumed at frame %d with %d keyframes", robot.name, next_frame, len(robot.keyframes))
-    return next_frame
+    return next_frame, journal_bytes
 
 
 def run_robot(cfg: DslamConfig, name: str, out: str | Path, progress: Progress = NullProgress(),
@@ -90,10 +91,9 @@ def run_robot(cfg: DslamConfig, name: str, out: str | Path, progress: Progress =
         robot = Robot(name, cfg, bus)
         if not resume and ckpt.exists():
             shutil.rmtree(ckpt)
-        first = restore(robot, bus, ckpt, view.times) if resume else 0
-        state = read_state(ckpt) if resume else None
+        first, marked = restore(robot, bus, ckpt, view.times) if resume else (0, 0)
         # only the journal up to the last mark counts: what came after is made or received again
-        robot.journal = journal = Journal(ckpt, truncate_to=state[3] if state else 0)
+        robot.journal = journal = Journal(ckpt, truncate_to=marked)
         net = cfg.comm.net
         time.sleep(0.5)  # let the sessions connect before the first submap
         if first:  # resumed: what peers may have missed just before the stop goes out again

@@ -87,6 +87,10 @@ class LoopsResult:
     def peers(self) -> list[str]:
         return list(self.peer_grids)
 
+    def sources(self, own: str) -> list[str]:
+        """Whose keyframes the loops of robot ``own`` reach: its own path first, then each peer."""
+        return [own, *(p for p in self.peers if p != own)]
+
     def accepted(self, peer: str) -> list[LoopHypothesis]:
         loops = self.pcm_loops.get(peer, [])
         return [loops[i] for i in self.pcm_accepted.get(peer, [])]

@@ -15,13 +15,12 @@ import logging
 from collections import Counter, defaultdict
 from collections.abc import Callable
 
-from dslam.comm.bus import Bus
+from dslam.comm.bus import Bus, count_drop
 from dslam.comm.codec import DecodeError, decode
 from dslam.comm.messages import TOPIC, Message
 
 log = logging.getLogger(__name__)
 
-LOGGED_PER_REASON = 20
 BURST_S = 60.0  # drops of one reason logged one by one; the rest only counted
 Handler = Callable[[str, Message, float], None]  # sender, decoded message, robot-clock time (s)
 Check = Callable[[Message], "tuple[str, str] | None"]  # a message -> (reason, why) it is unfit, or None
@@ -90,11 +89,7 @@ class PeerInbox:
         return ok
 
     def _drop(self, reason: str, what: str) -> None:
-        self.rejected[reason] += 1
-        if self.rejected[reason] <= LOGGED_PER_REASON:
-            log.warning("%s: dropped %s%s", self.name, what,
-                        " (further ones counted, not logged)" if self.rejected[reason] == LOGGED_PER_REASON
-                        else "")
+        count_drop(self.rejected, reason, log, self.name, what)
 
     def counts(self) -> dict:
         return {"submaps_received": {s: len(m) for s, m in self.peer_submaps.items()},

@@ -91,7 +91,7 @@ def log_run(rec, run: Run, maps: dict[str, np.ndarray] | None = None, submap_eve
     for name, r in run.robots.items():
         if r.loops is None:
             continue
-        for peer in [name, *(p for p in r.loops.peers if p != name)]:
+        for peer in r.loops.sources(name):
             for loop in r.loops.accepted(peer):
                 a, b = (name, int(loop.i)), (peer, int(loop.j))
                 if a not in kf_pose or b not in kf_pose:
