@@ -5,7 +5,9 @@
 Conditions, in the order they run: no GNSS (the demo, shared through the cache); simulated RTK fixes
 (3 cm / 6 cm) and a standard receiver (1.5 m / 3 m) with the loops; no GNSS with the submaps carrying the
 back end's estimate (``comm.pose=estimate``, what the GNSS runs send: a peer's corrected path, so that one
-rigid frame transform places it) instead of the odometry pose; RTK with the odometry pose (a peer's raw
+rigid frame transform places it) instead of the odometry pose; RTK and the standard receiver with each
+fix tied to its keyframe's settled pose (``comm.pose=settled``: the keyframe re-sent ``comm.settle_after``
+keyframes later, as the sender's back end then estimates it); RTK with the odometry pose (a peer's raw
 path on one rigid transform); RTK and the standard receiver without loops. The GNSS runs leave the global
 map out (it does not feed back into the trajectories). Writes ``gnss.md`` and ``gnss.png`` (trajectories in
 the shared frame).
@@ -25,12 +27,15 @@ RTK = ["gnss.simulate=true", "gnss.sigma_h_m=0.03", "gnss.sigma_v_m=0.06"]
 STANDARD = ["gnss.simulate=true", "gnss.sigma_h_m=1.5", "gnss.sigma_v_m=3.0"]
 # the GNSS runs leave the global map out; one KISS-ICP thread each, so that two run side by side
 LEAN = ["mapping.enabled=false", "odometry.registration.max_num_threads=1"]
-ESTIMATE, ODOMETRY = ["comm.pose=estimate"], ["comm.pose=odometry"]
+ESTIMATE, ODOMETRY, SETTLED = ["comm.pose=estimate"], ["comm.pose=odometry"], ["comm.pose=settled"]
 CONDITIONS = {  # name: (label, overrides)
     "sw_25d": ("no GNSS, loops, odometry sent (the demo)",
                ["backend.kind=sliding_window", "comm.send=[2.5d]"]),
     "gnss_rtk": ("RTK + loops, estimate sent", RTK + LEAN + ESTIMATE),
     "gnss_standard": ("standard GNSS + loops, estimate sent", STANDARD + LEAN + ESTIMATE),
+    "gnss_rtk_settled": ("RTK + loops, estimate sent, fixes on settled poses", RTK + LEAN + SETTLED),
+    "gnss_standard_settled": ("standard GNSS + loops, estimate sent, fixes on settled poses",
+                              STANDARD + LEAN + SETTLED),
     "loops_estimate": ("no GNSS, loops, estimate sent", LEAN + ESTIMATE),
     "gnss_rtk_odompose": ("RTK + loops, odometry sent", RTK + LEAN + ODOMETRY),
     "gnss_rtk_noloops": ("RTK, no loops", RTK + LEAN + ESTIMATE + ["loops.enabled=false"]),

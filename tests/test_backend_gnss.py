@@ -202,3 +202,40 @@ def test_a_drifting_peer_sending_its_corrected_path_is_placed_better_than_its_od
     # own fixes hold our own path either way (0.04-0.06 m)
     assert errors["odometry"][0] > 0.5 and errors["estimate"][0] < errors["odometry"][0] / 3, errors
     assert errors["estimate"][1] < 0.06, errors
+
+
+@pytest.mark.parametrize("kind", ["sliding_window", "global"])
+def test_a_peer_s_fixes_on_its_settled_poses_place_its_path_better_than_on_the_poses_sent_at_once(kind):
+    """``comm.pose: settled``: the newest keyframe of a drifting peer's window is the least certain one
+    (later fixes still move it), so a fix tied to the pose sent right after the keyframe's step carries that
+    error into our ``t_p``; tied to the pose the peer re-sends ``settle_after`` keyframes later, it does not.
+    Scored on the peer's final path, placed in ENU by our frame transform."""
+    own, T_frames, peer_world, _ = two_robot_graph(n=40)
+    n, lag = len(own), 9
+    peer_odom = drifting([inv(T_frames) @ P for P in peer_world], 0.001)
+    rng, peer = np.random.default_rng(9), SlidingWindow()
+    fixes = [_fix(peer_world[j], rng) for j in range(n)]
+    at_once, settled = [], {}
+    for j, P in enumerate(peer_odom):
+        peer.add_keyframe(j, P, fixes[j])
+        at_once.append(peer.estimate[j])
+        if j >= lag:
+            settled[j - lag] = peer.estimate[j - lag]  # what the peer's submap of keyframe j carries
+    median = {}
+    for name in ("at once", "settled"):
+        b = SlidingWindow() if kind == "sliding_window" else GlobalGraph()
+        rng = np.random.default_rng(10)
+        for k, T in enumerate(own):
+            b.add_keyframe(k, T, _fix(T, rng))
+            j = n - 1 - k
+            if name == "at once":
+                b.add_peer_gnss("r1", at_once[j], fixes[j])
+            elif k >= lag:  # the peer's keyframe k - lag, settled (its last ones never are)
+                b.add_peer_gnss("r1", settled[k - lag], fixes[k - lag])
+            if k % 4 == 0:
+                b.add_loop("r1", k, at_once[j], inv(own[k]) @ peer_world[j], j=j, loop_id=("r1", k, j))
+        T_enu_own, T_own_peer, final = inv(b.enu_transform()), b.frame_transform("r1"), peer.trajectory()
+        median[name] = np.median([_enu_error(T_enu_own @ T_own_peer @ final[j], peer_world[j])
+                                  for j in range(n)])
+    # measured: 0.089 against 0.024 m (window), 0.091 against 0.021 m (global)
+    assert median["settled"] < median["at once"] / 2.5, median

@@ -89,8 +89,8 @@ def test_corruption_version_and_magic():
 
 
 def _submap_with_payload(nx: int, ny: int, blob: bytes) -> bytes:
-    body = codec._header_bytes(_header()) + struct.pack("<HHf", nx, ny, 1.0) + blob
-    head = codec._FIXED.pack(codec.MAGIC, codec.VERSION, 1, 0, 0, len(body))
+    body = codec.header_bytes(_header()) + struct.pack("<HHf", nx, ny, 1.0) + blob
+    head = codec._FIXED.pack(codec.MAGIC, 1, 1, 0, 0, len(body))
     return _resign(head + body + b"\0\0\0\0")
 
 
@@ -182,4 +182,38 @@ def test_a_shared_frame_that_is_not_a_rigid_transform_is_refused():
         h = _header()
         h.frame = SharedFrame("r0", bad, 1)
         with pytest.raises(MalformedMessage, match=why):
+            decode(encode(Submap25D(h, 1.0, *_grid(10))))
+
+
+def test_a_settled_keyframe_travels_in_version_3_and_older_versions_cannot_carry_it():
+    from dslam.comm.messages import Settled
+
+    T = make_T(rot_z(0.7), np.array([-40.0, 12.5, 0.25]))
+    fix = GnssFix(49.01, 8.42, 115.0, 0.25, 0.5)  # sigmas a float32 holds exactly
+    for gnss in (fix, None):
+        h = _header()
+        h.settled = Settled(33, T, gnss)
+        data = encode(Submap25D(h, 1.0, *_grid(20)))
+        assert data[4] == 3
+        back = decode(data).header.settled
+        assert back.keyframe_id == 33 and np.array_equal(back.T_odom_lidar, T) and back.gnss == gnss
+    assert decode(encode(Submap25D(_header(), 1.0, *_grid(20)))).header.settled is None
+    old = bytearray(data)
+    old[4] = 2  # a version 2 message with the settled flag: refused by its reason
+    with pytest.raises(MalformedMessage, match="version 2 message cannot carry a settled"):
+        decode(_resign(bytes(old)))
+
+
+def test_a_settled_keyframe_newer_than_its_message_or_off_the_earth_is_refused():
+    from dslam.comm.messages import Settled
+
+    for settled, error, why in (
+            (Settled(43, np.eye(4)), MalformedMessage, "newer than the message's keyframe 42"),
+            (Settled(1, np.diag([2.0, 1.0, 1.0, 1.0])), MalformedMessage, "settled pose's rotation"),
+            (Settled(1, make_T(np.eye(3), np.array([np.nan, 0, 0]))), MalformedMessage, "not finite"),
+            (Settled(1, make_T(np.eye(3), np.array([1e9, 0, 0]))), LimitExceeded, "settled pose"),
+            (Settled(1, np.eye(4), GnssFix(49.0, 8.4, 100.0, 1e-5, 0.06)), MalformedMessage, "sigma")):
+        h = _header()
+        h.settled = settled
+        with pytest.raises(error, match=why):
             decode(encode(Submap25D(h, 1.0, *_grid(10))))

@@ -94,3 +94,28 @@ def test_fixes_put_robots_in_one_frame_without_loops(tiny_sim_static):
     team2.run()
     assert team2.robots[0].backend.frame_transform("r1") is None
 
+
+
+def test_a_settling_peer_s_fixes_enter_once_each_on_the_pose_it_settled(tiny_sim_static):
+    """``comm.pose: settled``: every submap carries the keyframe ``settle_after`` before it as the sender's
+    back end estimates it then, with its fix; the receiver ties each such fix once, to that pose, and the
+    submap's own fix not at all."""
+    ranges = [RobotRange("r0", 0, 60), RobotRange("r1", 60, 120)]
+    robots = [{"name": r.name, "start": r.start, "stop": r.stop} for r in ranges]
+    seen = {}
+    for pose in ("settled", "estimate"):
+        cfg = validate({"robots": robots, "loops": {"enabled": False}, "mapping": {"enabled": False},
+                        "gnss": {"simulate": True}, "comm": {"pose": pose, "settle_after": 3}})
+        team = Team(cfg, split(tiny_sim_static, ranges, cfg.gnss))
+        team.run()
+        r0, r1 = team.robots
+        seen[pose] = [e for e in r0.backend.inputs if type(e).__name__ == "PeerGnssAdded"]
+    n = len(r1.keyframes)
+    assert n > 6
+    settled, at_once = seen["settled"], seen["estimate"]
+    assert len(at_once) == n and len(settled) == n - 3  # the last three never settle
+    # the same fixes, in the sender's order; the poses are the sender's later estimates of them
+    assert all(np.array_equal(a.gnss.p_enu, b.gnss.p_enu) for a, b in zip(settled, at_once))
+    moved = [np.linalg.norm(a.T_odom_peer_j[:3, 3] - b.T_odom_peer_j[:3, 3])
+             for a, b in zip(settled, at_once)]
+    assert max(moved) > 1e-4, moved

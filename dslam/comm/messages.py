@@ -48,6 +48,18 @@ class SharedFrame:
 
 
 @dataclass
+class Settled:
+    """An earlier keyframe of the sender, re-sent once its back end has settled it (``comm.pose:
+    settled``): ``keyframe_id``'s estimate ``T_odom_lidar`` now, in the sender's odometry frame (4x4, m),
+    and that keyframe's GNSS fix. A peer ties the fix to this pose rather than to the pose sent
+    with the keyframe's own submap, which the sender's later fixes and loops still moved."""
+
+    keyframe_id: int
+    T_odom_lidar: np.ndarray
+    gnss: GnssFix | None = None
+
+
+@dataclass
 class Header:
     robot: str
     keyframe_id: int
@@ -56,6 +68,7 @@ class Header:
     covariance: np.ndarray = field(default_factory=lambda: np.eye(6) * 1e-4)
     gnss: GnssFix | None = None
     frame: SharedFrame | None = None  # once the sender has joined the shared frame
+    settled: Settled | None = None  # an earlier keyframe, settled (comm.pose: settled)
 
 
 @dataclass

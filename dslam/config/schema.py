@@ -76,6 +76,9 @@ class PoseSource(str, Enum):
 
     ODOMETRY = "odometry"  # KISS-ICP's pose, as the paper's messages carry
     ESTIMATE = "estimate"  # the back end's estimate of it, just after the keyframe's step (GNSS-corrected)
+    # the estimate, and with every submap an earlier keyframe's estimate now and its fix (comm.settle_after):
+    # the sender's later fixes and loops have settled it, and peers tie that fix to it
+    SETTLED = "settled"
 
 
 class CommConfig(Strict):
@@ -84,6 +87,8 @@ class CommConfig(Strict):
                                 description="submap variants sent to peers")
     measure: list[Variant] = Field(default_factory=lambda: [Variant.D2, Variant.D3],
                                    description="variants encoded for size statistics only")
+    settle_after: int = Field(9, ge=1, description="with pose: settled, each submap also carries the "
+                              "keyframe this many before it, as the back end now estimates it, and its fix")
     pose_sigma_m: float = Field(0.05, gt=0, description="1-sigma of a submap's pose, sent with it")
     pose_sigma_rad: float = Field(0.005, gt=0)
     # A robot makes a keyframe every 4 m or 20 degrees: 10 a second at 144 km/h. More from one peer is a

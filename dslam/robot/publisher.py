@@ -13,6 +13,7 @@ from dslam.comm.messages import (
     TOPIC,
     Cloud3D,
     Header,
+    Settled,
     SharedFrame,
     Submap2D,
     Submap25D,
@@ -54,10 +55,11 @@ class Publisher:
         # resumed robot is a new incarnation with nothing to resend on request); peers drop repeats
         self.recent: deque[tuple[str, bytes, float]] = deque(maxlen=RESEND_AFTER_RESUME * len(self.send))
 
-    def header(self, kf: Keyframe, T_odom_lidar: np.ndarray, frame: SharedFrame | None = None) -> Header:
-        """The header of keyframe ``kf``'s submap, sent with pose ``T_odom_lidar`` and, once the robot has
-        joined it, its place in the shared frame."""
-        return Header(self.name, kf.id, kf.t, T_odom_lidar, self.covariance, kf.gnss, frame)
+    def header(self, kf: Keyframe, T_odom_lidar: np.ndarray, frame: SharedFrame | None = None,
+               settled: Settled | None = None) -> Header:
+        """The header of keyframe ``kf``'s submap, sent with pose ``T_odom_lidar``, once the robot has
+        joined it its place in the shared frame, and an earlier keyframe settled (``comm.pose: settled``)."""
+        return Header(self.name, kf.id, kf.t, T_odom_lidar, self.covariance, kf.gnss, frame, settled)
 
     def publish(self, msgs: dict[str, object], t: float) -> None:
         """Encode ``msgs`` (:func:`submap_messages`), size every variant, send those in ``comm.send``."""

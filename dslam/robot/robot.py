@@ -15,7 +15,7 @@ import numpy as np
 from dslam.backend import make_backend
 from dslam.backend.null_backend import NullBackend
 from dslam.comm.bus import Bus
-from dslam.comm.messages import Message, Submap2D, Submap25D, heights_from_occupancy
+from dslam.comm.messages import Message, Settled, Submap2D, Submap25D, heights_from_occupancy
 from dslam.config.schema import DslamConfig, PoseSource
 from dslam.core.frame import Frame
 from dslam.core.geometry import reanchor
@@ -54,6 +54,7 @@ class Robot:
                                max_per_s=cfg.comm.max_submaps_per_s)
         self.journal = NullJournal()  # a networked robot journals what builds its state (robot.journal)
         self.joined_at_s: float | None = None  # robot clock at the first keyframe placed in the shared frame
+        self._fixes_settled: dict[str, int] = {}  # per peer, the last settled keyframe whose fix was taken
         self.failures: list[str] = []  # parts that failed (reported in summary.json; outputs still written)
 
     @property
@@ -101,7 +102,7 @@ class Robot:
             self.joined_at_s = kf.t
         with self.clock.stage(Stage.MAPPING):  # the map follows the back end
             self.map.follow(None if frame is None else frame.T_reference_odom, *self._estimate())
-        header = self.publisher.header(kf, self._sent_pose(kf), frame)
+        header = self.publisher.header(kf, self._sent_pose(kf), frame, self._settled())
         msgs = submap_messages(header, self.keyframes, grid)
         with self.clock.stage(Stage.ENCODE):
             self.publisher.publish(msgs, kf.t)
@@ -127,9 +128,7 @@ class Robot:
 
     def _on_peer_message(self, sender: str, msg: Message, t: float) -> None:
         self.frames.on_peer_frame(sender, msg.header.frame)
-        if (fix := self._gnss(msg.header.gnss)) is not None:
-            with self.clock.stage(Stage.BACKEND):
-                self.backend.add_peer_gnss(sender, msg.header.T_odom_lidar, fix)
+        self._peer_fix(sender, msg.header)
         if not isinstance(msg, (Submap25D, Submap2D)):
             return
         if isinstance(msg, Submap25D):
@@ -142,12 +141,34 @@ class Robot:
             self.loops.add_peer(sender, msg.header.keyframe_id, grid, msg.header.T_odom_lidar)
         self._sync_loops()
 
+    def _peer_fix(self, sender: str, h) -> None:
+        """A peer's GNSS fix into the back end: the settled keyframe's, on its settled pose, once per
+        keyframe, if the peer settles (``comm.pose: settled``); else the submap's own, on the pose sent."""
+        if h.settled is not None:
+            if h.settled.keyframe_id <= self._fixes_settled.get(sender, -1):
+                return
+            self._fixes_settled[sender] = h.settled.keyframe_id
+            pose, fix = h.settled.T_odom_lidar, self._gnss(h.settled.gnss)
+        else:
+            pose, fix = h.T_odom_lidar, self._gnss(h.gnss)
+        if fix is not None:
+            with self.clock.stage(Stage.BACKEND):
+                self.backend.add_peer_gnss(sender, pose, fix)
+
     def _sent_pose(self, kf: Keyframe) -> np.ndarray:
         """The pose sent with keyframe ``kf``'s submap (``comm.pose``): odometry, or the back end's estimate.
         With GNSS the estimate follows the fixes, so a peer can place it with one rigid frame transform."""
-        if self.cfg.comm.pose is PoseSource.ESTIMATE:
-            return self.backend.estimate[kf.id]
-        return kf.T_odom_lidar
+        if self.cfg.comm.pose is PoseSource.ODOMETRY:
+            return kf.T_odom_lidar
+        return self.backend.estimate[kf.id]
+
+    def _settled(self) -> Settled | None:
+        """With ``comm.pose: settled``, the keyframe ``comm.settle_after`` before the newest as the back end
+        estimates it now, and its fix (the first keyframe until there is one that far back)."""
+        if self.cfg.comm.pose is not PoseSource.SETTLED:
+            return None
+        j = self.keyframes[max(0, len(self.keyframes) - 1 - self.cfg.comm.settle_after)]
+        return Settled(j.id, self.backend.estimate[j.id], j.gnss)
 
     def _gnss(self, fix) -> GnssObs | None:
         """A fix in the team's ENU frame, when there is one and the robot uses fixes (``gnss.use``)."""
