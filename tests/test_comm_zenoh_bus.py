@@ -54,3 +54,31 @@ def test_a_robot_with_the_wrong_key_is_not_heard():
     assert got == [b"real"] and b.endpoint.counts["BadSignature"] >= 1
     for bus in (a, b, intruder):
         bus.close()
+
+
+def test_a_flood_waits_within_the_receive_budget_and_the_robot_still_hears_its_peer():
+    """Issue 18: what arrives faster than the robot handles it waits under ``rx_budget_bytes``; past it,
+    it is dropped and counted (``rx_overflow``), and the reliable layer recovers the genuine messages."""
+    from dslam.comm.zenoh_bus import _session
+
+    a = ZenohBus("a", ZenohParams(team="t", listen=["tcp/127.0.0.1:27467"]), KEY)
+    b = ZenohBus("b", ZenohParams(team="t", listen=["tcp/127.0.0.1:27468"], connect=["tcp/127.0.0.1:27467"],
+                                  rx_budget_bytes=1 << 20), KEY)
+    a.p.reliable.nack_interval_s = b.p.reliable.nack_interval_s = 0.1
+    a.p.reliable.heartbeat_interval_s = 0.1
+    got = []
+    b.subscribe("b", "submap", lambda s, p, t: got.append(p))
+    stranger = _session(ZenohParams(team="t", connect=["tcp/127.0.0.1:27467"]))
+    time.sleep(0.5)
+    junk = bytes(60_000)
+    for _ in range(100):  # 6 MB while b handles nothing
+        stranger.put("t/x/submap", junk)
+    a.publish("a", "submap", b"real", 0.0)
+    deadline = time.monotonic() + 5.0
+    while time.monotonic() < deadline and b.endpoint.counts["rx_overflow"] < 50:
+        time.sleep(0.05)
+    assert b.endpoint.counts["rx_overflow"] >= 50 and b._rx_bytes <= 1 << 20
+    _wait(lambda: got == [b"real"], [a, b], 10.0)
+    assert got == [b"real"]
+    stranger.close()
+    a.close(), b.close()

@@ -45,37 +45,73 @@ class Record:
     status: Status = Status.PENDING
 
 
+MAX_RECORDS = 200_000  # records a networked bus keeps one by one (about 40 MB); later ones are only counted
+
+
+def _topic_counts() -> dict:
+    return defaultdict(lambda: {"messages": 0, "bytes": 0, "delivered": 0})
+
+
+def _robot_counts() -> dict:
+    return defaultdict(lambda: {"sent_bytes": 0, "received_bytes": 0, "sent": 0, "received": 0})
+
+
+def _count(r: Record, topics: dict, robots: dict, statuses: dict) -> None:
+    topics[r.topic]["messages"] += 1
+    topics[r.topic]["bytes"] += r.bytes
+    topics[r.topic]["delivered"] += r.status is Status.DELIVERED
+    robots[r.sender]["sent"] += 1
+    robots[r.sender]["sent_bytes"] += r.bytes
+    if r.status is Status.DELIVERED:
+        robots[r.receiver]["received"] += 1
+        robots[r.receiver]["received_bytes"] += r.bytes
+    statuses[r.status.value] += 1
+
+
 @dataclass
 class BusStats:
-    """Counts of everything published: per sending robot and per topic."""
+    """Counts of everything published: per sending robot and per topic.
+
+    ``records`` holds every record a bus appends; a bus whose records are final when made (a networked
+    one) adds them through :meth:`add`, which keeps the first ``max_records`` one by one and only counts
+    the rest (``not_kept``), so that a peer flooding valid messages cannot grow the log without bound. The
+    counts below cover both."""
 
     records: list[Record] = field(default_factory=list)
+    max_records: int = MAX_RECORDS
+    not_kept: int = 0
+    _topics: dict = field(default_factory=_topic_counts, repr=False)
+    _robots: dict = field(default_factory=_robot_counts, repr=False)
+    _statuses: dict = field(default_factory=lambda: defaultdict(int), repr=False)
+
+    def add(self, r: Record) -> None:
+        """Append a final record, or past ``max_records`` count it only."""
+        if len(self.records) < self.max_records:
+            self.records.append(r)
+            return
+        self.not_kept += 1
+        _count(r, self._topics, self._robots, self._statuses)
+
+    def _counts(self) -> tuple[dict, dict, dict]:
+        topics, robots, statuses = _topic_counts(), _robot_counts(), defaultdict(int)
+        for r in self.records:
+            _count(r, topics, robots, statuses)
+        for mine, theirs in ((topics, self._topics), (robots, self._robots)):
+            for k, d in theirs.items():
+                for f, v in d.items():
+                    mine[k][f] += v
+        for k, v in self._statuses.items():
+            statuses[k] += v
+        return topics, robots, statuses
 
     def by_topic(self) -> dict[str, dict[str, float]]:
-        out: dict[str, dict[str, float]] = defaultdict(lambda: {"messages": 0, "bytes": 0, "delivered": 0})
-        for r in self.records:
-            d = out[r.topic]
-            d["messages"] += 1
-            d["bytes"] += r.bytes
-            d["delivered"] += r.status is Status.DELIVERED
-        return dict(out)
+        return dict(self._counts()[0])
 
     def by_robot(self) -> dict[str, dict[str, int]]:
-        out: dict[str, dict[str, int]] = defaultdict(lambda: {"sent_bytes": 0, "received_bytes": 0,
-                                                              "sent": 0, "received": 0})
-        for r in self.records:
-            out[r.sender]["sent"] += 1
-            out[r.sender]["sent_bytes"] += r.bytes
-            if r.status is Status.DELIVERED:
-                out[r.receiver]["received"] += 1
-                out[r.receiver]["received_bytes"] += r.bytes
-        return dict(out)
+        return dict(self._counts()[1])
 
     def by_status(self) -> dict[str, int]:
-        out: dict[str, int] = defaultdict(int)
-        for r in self.records:
-            out[r.status.value] += 1
-        return dict(out)
+        return dict(self._counts()[2])
 
 
 class Bus(ABC):

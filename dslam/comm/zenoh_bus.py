@@ -19,11 +19,12 @@ import logging
 import queue
 import threading
 import time
+from collections import deque
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from dslam.comm.bus import Bus, BusStats, Callback, Record, Status
+from dslam.comm.bus import MAX_RECORDS, Bus, BusStats, Callback, Record, Status
 from dslam.comm.envelope import MAX_ENVELOPE_BYTES, Envelope, TeamCipher
 from dslam.comm.inprocess import LinkParams
 from dslam.comm.reliable import CONTROL_TOPIC, ReliableEndpoint, ReliableParams
@@ -65,7 +66,7 @@ class ZenohBus(Bus):
         self._rx_bytes, self._rx_lock = 0, threading.Lock()  # bytes waiting in _rx (Zenoh's thread adds)
         self._subs: dict[str, list[Callback]] = {}
         self._rng = np.random.default_rng(params.seed)
-        self.latency_s: list[float] = []
+        self.latency_s: deque[float] = deque(maxlen=MAX_RECORDS)  # the latest deliveries' latencies
         self.now = 0.0
         self.session = _session(params)
         self._publishers: dict[str, object] = {}
@@ -103,8 +104,8 @@ class ZenohBus(Bus):
 
     def _deliver(self, env: Envelope) -> None:
         self.latency_s.append(max(0.0, time.time() - env.stamp))
-        self._stats.records.append(Record(env.seq, env.topic, env.sender, self.robot, len(env.payload),
-                                          env.stamp, time.time(), Status.DELIVERED))
+        self._stats.add(Record(env.seq, env.topic, env.sender, self.robot, len(env.payload), env.stamp,
+                               time.time(), Status.DELIVERED))
         for cb in self._subs.get(env.topic, []):
             cb(env.sender, env.payload, self.now)
 
@@ -122,8 +123,7 @@ class ZenohBus(Bus):
             raise TypeError("the bus carries bytes only")
         self.now = max(self.now, t)
         seq = self.endpoint.send(topic, bytes(payload))
-        self._stats.records.append(Record(seq, topic, sender, "*", len(payload), time.time(), None,
-                                          Status.PENDING))
+        self._stats.add(Record(seq, topic, sender, "*", len(payload), time.time(), None, Status.PENDING))
 
     def step(self, t: float) -> None:
         """Deliver what has arrived, and ask for / announce sequence numbers."""

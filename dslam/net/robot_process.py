@@ -135,7 +135,8 @@ def _net(bus, wall_s: float, cpu_s: float) -> dict:
     lat = np.array(bus.latency_s)
     return {"wall_s": wall_s, "cpu_s": cpu_s, "cpu_share": cpu_s / max(wall_s, 1e-9),
             "bus": dict(bus.endpoint.counts),
-            "bytes_sent": int(sum(r.bytes for r in bus.stats.records if r.receiver == "*")),
+            "bytes_sent": int(bus.stats.by_robot().get(bus.robot, {}).get("sent_bytes", 0)),
+            "records_not_kept": bus.stats.not_kept,
             "latency_ms": {"median": float(np.median(lat) * 1000) if len(lat) else None,
                            "p95": float(np.percentile(lat, 95) * 1000) if len(lat) else None,
                            "messages": int(len(lat))}}
