@@ -30,7 +30,7 @@ $(STAMP): pyproject.toml | system-deps
 	@test -n "$(PYTHON)" || { echo "python3.11 not found" >&2; exit 1; }
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e ".[test,bags,viewer]"
+	$(BIN)/python -m pip install -q -e ".[test,bags,viewer,cluster]"
 	@touch $(STAMP)
 
 demo: setup

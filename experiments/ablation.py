@@ -16,7 +16,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-from common import Condition, command_line, extra, fmt, parser, publish, run_conditions  # noqa: E402
+from common import Condition, command_line, executor, extra, fmt, parser, publish, run_conditions  # noqa: E402
 from plots import shared_frame_panels, step_time_panels  # noqa: E402
 
 CONDITIONS = [  # (name, sliding window, 2.5D, the paper's row: mapping AE, localisation AE)
@@ -84,7 +84,7 @@ def plot(root: Path, path: Path) -> None:
 
 def main(argv=None) -> None:
     a = parser(__doc__, "ablation").parse_args(argv)
-    summaries = run_conditions(conditions(a.config, extra(a)), a.runs, a.workers)
+    summaries = run_conditions(conditions(a.config, extra(a)), a.runs, executor(a))
     publish(a.out, "ablation", table(summaries, command_line()))
     plot(a.runs, a.out / "ablation.png")
     step_time_panels({f"SWO {'on' if sw else 'off'}, {'2.5D' if d25 else '2D'}": summaries[name]

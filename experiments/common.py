@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import os
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -93,12 +92,15 @@ def _same(stored, new) -> bool:
     return stored == new
 
 
-def run_conditions(conditions: list[Condition], root: Path = RUNS,
-                   workers: int | None = None, cached_only: bool = False) -> dict[str, dict]:
-    """Run every condition (cached ones are read back) on ``workers`` processes; summaries by name.
-    ``cached_only``: read back the finished ones, run nothing (a long experiment's table so far)."""
-    from rich.progress import track
+def run_conditions(conditions: list[Condition], root: Path = RUNS, run_on=None,
+                   cached_only: bool = False) -> dict[str, dict]:
+    """Run every condition (cached ones are read back); summaries by name. ``run_on``: an executor of
+    :mod:`executors` (:func:`executor` of the options), or a number of local processes (None: one per
+    condition, at most the cores). ``cached_only``: read back the finished ones, run nothing (a long
+    experiment's table so far)."""
+    from executors import PoolExecutor, tracked
 
+    run_on = run_on if hasattr(run_on, "map") else PoolExecutor(run_on)
     root.mkdir(parents=True, exist_ok=True)
     out, todo = {}, []
     for c in conditions:
@@ -108,12 +110,13 @@ def run_conditions(conditions: list[Condition], root: Path = RUNS,
         else:
             todo.append(c)
     if todo and not cached_only:
-        with ProcessPoolExecutor(max_workers=workers or min(len(todo), os.cpu_count() or 1)) as pool:
-            jobs = [(c, root / c.name) for c in todo]
-            for c, s in zip(todo, track(pool.map(_run, jobs), total=len(jobs), description="conditions")):
-                (root / c.name / "resolved.json").write_text(json.dumps({"_cache_epoch": CACHE_EPOCH,
-                                                                         **_resolved(c)}))
-                out[c.name] = s
+        # absolute paths: a Ray worker runs in a copy of experiments/
+        jobs = [(Condition(c.name, Path(c.config).resolve(), c.overrides), (root / c.name).resolve())
+                for c in todo]
+        for c, s in zip(todo, tracked(run_on.map(_run, jobs), len(jobs))):
+            (root / c.name / "resolved.json").write_text(json.dumps({"_cache_epoch": CACHE_EPOCH,
+                                                                     **_resolved(c)}))
+            out[c.name] = s
     return out
 
 
@@ -136,8 +139,18 @@ def parser(doc: str, runs: str, config: str = "configs/kitti08_2robots.yaml"):
     ap.add_argument("--set", dest="overrides", action="append", default=[], help="dotted.key=value")
     ap.add_argument("--runs", type=Path, default=RUNS / runs, help="where the runs are kept (and cached)")
     ap.add_argument("--out", type=Path, default=RESULTS, help="where the tables and figures go")
-    ap.add_argument("--workers", type=int)
+    ap.add_argument("--workers", type=int, help="local processes (with --ray auto: the local Ray's CPUs)")
+    ap.add_argument("--ray", metavar="auto|ADDRESS",
+                    help="run the conditions as Ray tasks: auto (a local Ray, or the cluster RAY_ADDRESS "
+                         "names) or a cluster's address; needs dslam[cluster]")
     return ap
+
+
+def executor(a):
+    """Where the options say the conditions run (``--ray``, ``--workers``)."""
+    from executors import make_executor
+
+    return make_executor(a.ray, a.workers)
 
 
 def extra(a) -> list[str]:

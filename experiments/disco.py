@@ -15,7 +15,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import Condition, command_line, extra, fmt, parser, publish, run_conditions  # noqa: E402
+from common import Condition, command_line, executor, extra, fmt, parser, publish, run_conditions  # noqa: E402
 from plots import shared_frame_panels  # noqa: E402
 
 PAPER = {"sw_25d": ["3.0", "3.98"], "disco": ["4.21", "8.68"]}
@@ -46,7 +46,7 @@ def table(summaries: dict, command: str) -> str:
 
 def main(argv=None) -> None:
     a = parser(__doc__, "ablation").parse_args(argv)
-    summaries = run_conditions(conditions(a.config, extra(a)), a.runs, a.workers)
+    summaries = run_conditions(conditions(a.config, extra(a)), a.runs, executor(a))
     publish(a.out, "disco", table(summaries, command_line()))
     shared_frame_panels({LABEL[n]: a.runs / n for n in ("sw_25d", "disco")}, a.out / "disco.png")
 

@@ -20,7 +20,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import Condition, command_line, extra, fmt, parser, publish, run_conditions  # noqa: E402
+from common import Condition, command_line, executor, extra, fmt, parser, publish, run_conditions  # noqa: E402
 from plots import shared_frame_panels  # noqa: E402
 
 RTK = ["gnss.simulate=true", "gnss.sigma_h_m=0.03", "gnss.sigma_v_m=0.06"]
@@ -82,7 +82,7 @@ def main(argv=None) -> None:
     ap = parser(__doc__, "ablation")
     ap.add_argument("--cached", action="store_true", help="the table of the finished runs only, run nothing")
     a = ap.parse_args(argv)
-    summaries = run_conditions(conditions(a.config, extra(a)), a.runs, a.workers, cached_only=a.cached)
+    summaries = run_conditions(conditions(a.config, extra(a)), a.runs, executor(a), cached_only=a.cached)
     publish(a.out, "gnss", table(summaries, command_line()))
     shared_frame_panels({label: a.runs / n for n, (label, _) in CONDITIONS.items()
                          if n != "gnss_rtk_odompose" and n in summaries}, a.out / "gnss.png")

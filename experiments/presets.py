@@ -14,7 +14,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import Condition, command_line, extra, fmt, parser, publish, run_conditions  # noqa: E402
+from common import Condition, command_line, executor, extra, fmt, parser, publish, run_conditions  # noqa: E402
 
 PRESETS = ("ideal", "kitti")
 
@@ -92,7 +92,7 @@ def _merge(columns: list[list[tuple[str, str]]]):
 
 def main(argv=None) -> None:
     a = parser(__doc__, "presets").parse_args(argv)
-    summaries = run_conditions(conditions(a.config, extra(a)), a.runs, a.workers)
+    summaries = run_conditions(conditions(a.config, extra(a)), a.runs, executor(a))
     publish(a.out, "presets", table(summaries, command_line()))
 
 

@@ -22,7 +22,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import ROOT, Condition, command_line, fmt, parser, publish, run_conditions  # noqa: E402
+from common import ROOT, Condition, command_line, executor, fmt, parser, publish, run_conditions  # noqa: E402
 
 from dslam.sim.params import WorldParams  # noqa: E402
 from dslam.sim.realism import KITTI_WORLD  # noqa: E402
@@ -160,7 +160,7 @@ def main(argv=None) -> None:
     effects_on = None if a.no_effects else a.effects_on
     names = a.effects.split(",") if a.effects else None
     conds = conditions(a.config, a.gt, sequences, effects_on, a.overrides, a.frames, names)
-    summaries = run_conditions(conds, a.runs, a.workers, a.cached_only)
+    summaries = run_conditions(conds, a.runs, executor(a), a.cached_only)
     publish(a.out, "realism", table(summaries, sequences, a.runs, command_line(), effects_on or "08"))
     (a.out / "realism.json").write_text(json.dumps(rows(summaries, sequences), indent=1))
     seq = "08" if "08" in sequences else sequences[0]

@@ -15,7 +15,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-from common import Condition, command_line, extra, parser, publish, run_conditions  # noqa: E402
+from common import Condition, command_line, executor, extra, parser, publish, run_conditions  # noqa: E402
 from scipy import stats  # noqa: E402
 
 PAPER = "mean 0.5497 m, variance 0.0237, 95 % CI [0.4396, 0.6597] (10 segments x 3 robots)"
@@ -57,7 +57,7 @@ def main(argv=None) -> None:
     a = ap.parse_args(argv)
     conds = conditions(a.config, [int(x) for x in a.lengths.split(",")], [int(x) for x in a.seeds.split(",")],
                        a.r1_start, ["eval.plot=false", "mapping.enabled=false"] + extra(a))
-    summaries = run_conditions(conds, a.runs, a.workers)
+    summaries = run_conditions(conds, a.runs, executor(a))
     publish(a.out, "repeatability", table({c.name: summaries[c.name] for c in conds}, command_line()))
 
 if __name__ == "__main__":

@@ -19,7 +19,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-from common import ROOT, Condition, command_line, extra, fmt, parser, publish, run_conditions  # noqa: E402
+from common import ROOT, Condition, command_line, executor, extra, fmt, parser, publish, run_conditions  # noqa: E402
 
 CONFIGS = {1: "procedural_2robots.yaml", 2: "procedural_2robots.yaml", 4: "procedural_4robots.yaml",
            8: "procedural_8robots.yaml"}
@@ -142,7 +142,7 @@ def main(argv=None) -> None:
     ap.add_argument("--cached", action="store_true", help="the table of the finished runs only, run nothing")
     a = ap.parse_args(argv)
     sizes = [int(n) for n in a.sizes.split(",")]
-    summaries = run_conditions(conditions(sizes, extra(a)), a.runs, a.workers, cached_only=a.cached)
+    summaries = run_conditions(conditions(sizes, extra(a)), a.runs, executor(a), cached_only=a.cached)
     entry_bytes = descriptor_bytes()
     publish(a.out, "scaling", table(summaries, sizes, entry_bytes, command_line()))
     plot(summaries, sizes, entry_bytes, a.out / "scaling.png")

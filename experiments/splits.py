@@ -18,7 +18,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import Condition, command_line, extra, fmt, parser, publish, run_conditions  # noqa: E402
+from common import Condition, command_line, executor, extra, fmt, parser, publish, run_conditions  # noqa: E402
 
 PAPER_I = "0.045-0.361 m over 76-145 m (six MIT sequences)"
 PAPER_II = "forward 0.033-0.311 m, backward 0.021-0.272 m over 62-94 m"
@@ -81,7 +81,7 @@ def main(argv=None) -> None:
         own = json.dumps(other_dataset(a.config, a.other, a.data))
         conds.append(Condition(f"two_sequences_{a.other}_{start}_{stop}", a.config,
                                frames + ["robots.1.reverse=false", f"robots.1.dataset={own}"] + extra(a)))
-    s = run_conditions(conds, a.runs, a.workers)
+    s = run_conditions(conds, a.runs, executor(a))
     publish(a.out, "splits", table(s[conds[0].name], s.get(conds[-1].name) if a.table_1 else None, a.frames,
                                    a.other, command_line()))
 
