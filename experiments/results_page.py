@@ -37,6 +37,8 @@ EXPERIMENTS = [  # (results file, what it reproduces, command)
      ["experiments/dynamic_removal.py"]),
     ("scaling.md", "teams of 1, 2, 4 and 8 robots on one procedural city", ["experiments/scaling.py"]),
     ("loop_noise.md", "the loop factors' noise from measured residuals", ["experiments/loop_noise.py"]),
+    ("bench_merge_cli.md", "dslam merge-grids as a whole command on a 540 x 540 pair",
+     ["experiments/bench_merge_cli.py", "--baseline", "ccad257"]),
     ("bench_journal.md", "what a networked robot's checkpoint journal costs a keyframe",
      ["experiments/bench_journal.py"]),
 ]

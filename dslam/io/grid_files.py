@@ -67,12 +67,13 @@ def read_grid(path: str | Path, resolution_m: float = 0.05) -> OccupancyGrid:
 
 
 def write_rgb_png(path: str | Path, rgb: np.ndarray) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    """An (H, W, 3) image, floats in [0, 1] or uint8, row 0 at the bottom (y up), as an 8-bit PNG."""
+    from PIL import Image  # Pillow: a fraction of matplotlib's import and write time
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    plt.imsave(path, rgb[::-1])  # y up
+    img = np.asarray(rgb)[::-1]
+    if img.dtype != np.uint8:
+        img = np.round(np.clip(img, 0.0, 1.0) * 255).astype(np.uint8)
+    Image.fromarray(np.ascontiguousarray(img[..., :3]), "RGB").save(path)
     return path

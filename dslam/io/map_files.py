@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import open3d as o3d
 import yaml
 
 from dslam.core.errors import DataError
@@ -27,6 +26,8 @@ def write_cloud(path: str | Path, points: np.ndarray) -> Path:
     if path.suffix.lower() not in (".ply", ".pcd"):
         raise DataError(f"{path}: a point cloud is written as .ply or .pcd")
     path.parent.mkdir(parents=True, exist_ok=True)
+    import open3d as o3d  # here: a second of import that reading a grid map does not need
+
     pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, np.float64)))
     if not o3d.io.write_point_cloud(str(path), pc):
         raise DataError(f"{path}: open3d could not write the cloud")
@@ -38,6 +39,8 @@ def read_cloud(path: str | Path) -> np.ndarray:
     path = Path(path)
     if not path.is_file():
         raise DataError(f"point cloud {path} does not exist")
+    import open3d as o3d
+
     pc = o3d.io.read_point_cloud(str(path))
     return np.asarray(pc.points, np.float64)
 

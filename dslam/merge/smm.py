@@ -24,7 +24,6 @@ import numpy as np
 import scipy.fft
 from pydantic import BaseModel, ConfigDict, Field
 from scipy.ndimage import binary_dilation
-from scipy.signal import find_peaks
 
 from dslam.merge.grid import Cell, MapTransform, OccupancyGrid, check_pair, wrap
 
@@ -52,11 +51,13 @@ class Hypothesis:
 def hough_spectrum(points: np.ndarray, centre: np.ndarray, n_theta: int) -> np.ndarray:
     """HS(theta) for theta = k pi / n_theta, of points (K, 2) about ``centre``."""
     th = np.arange(n_theta) * np.pi / n_theta
-    p = points - centre
-    rho = np.rint(p[:, :1] * np.cos(th) + p[:, 1:] * np.sin(th)).astype(np.int64)  # (K, n_theta)
+    p = (points - centre).astype(np.float32)  # cells: single precision rounds them exactly
+    c, s = np.cos(th).astype(np.float32), np.sin(th).astype(np.float32)
+    rho = np.rint(p[:, :1] * c + p[:, 1:] * s).astype(np.int32)  # (K, n_theta)
     off = rho.min()
-    H = np.zeros((n_theta, int(rho.max() - off) + 1))
-    np.add.at(H, (np.broadcast_to(np.arange(n_theta), rho.shape), rho - off), 1.0)
+    n_rho = int(rho.max() - off) + 1
+    flat = (np.arange(n_theta, dtype=np.int32) * n_rho + (rho - off)).ravel()  # (theta, rho) bins
+    H = np.bincount(flat, minlength=n_theta * n_rho).reshape(n_theta, n_rho).astype(float)
     return (H**2).sum(axis=1)
 
 
@@ -68,8 +69,7 @@ def _circular_xcorr(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def _peaks(signal: np.ndarray, n: int, circular: bool = False) -> list[float]:
     """Indices of the n highest local maxima, refined to sub-sample by a parabola."""
     s = np.r_[signal[-1], signal, signal[0]] if circular else np.r_[-np.inf, signal, -np.inf]
-    idx, _ = find_peaks(s)
-    idx = idx - 1
+    idx = np.flatnonzero((s[1:-1] > s[:-2]) & (s[1:-1] >= s[2:]))  # local maxima (a plateau's first)
     idx = idx[np.argsort(signal[idx])[::-1][:n]] if len(idx) else np.array([int(np.argmax(signal))])
     out = []
     for i in idx:
@@ -80,10 +80,8 @@ def _peaks(signal: np.ndarray, n: int, circular: bool = False) -> list[float]:
 
 
 def _spectrum(values: np.ndarray, lo: int, n: int) -> np.ndarray:
-    h = np.zeros(n)
     k = np.rint(values).astype(np.int64) - lo
-    np.add.at(h, k[(k >= 0) & (k < n)], 1.0)
-    return h
+    return np.bincount(k[(k >= 0) & (k < n)], minlength=n).astype(float)
 
 
 def smm(a: OccupancyGrid, b: OccupancyGrid, p: SmmParams = SmmParams()) -> list[Hypothesis]:
@@ -134,13 +132,15 @@ def _correlation_shifts(near_a: np.ndarray, moved_b: np.ndarray, n: int) -> list
     lo = np.floor(moved_b.min(axis=0)).astype(int)
     q = np.rint(moved_b - lo).astype(np.int64)
     hb, wb = int(q[:, 1].max()) + 1, int(q[:, 0].max()) + 1
-    img_b = np.zeros((hb, wb))
+    img_b = np.zeros((hb, wb), np.float32)  # single precision: counts of a few thousand cells are exact
     img_b[q[:, 1], q[:, 0]] = 1.0
-    shape = (scipy.fft.next_fast_len(h + hb), scipy.fft.next_fast_len(w + wb))
-    cross_spectrum = scipy.fft.rfft2(near_a.astype(float), shape) * np.conj(scipy.fft.rfft2(img_b, shape))
-    corr = scipy.fft.irfft2(cross_spectrum, shape)
+    shape = (scipy.fft.next_fast_len(h + hb, real=True), scipy.fft.next_fast_len(w + wb, real=True))
+    spectrum_a = scipy.fft.rfft2(near_a.astype(np.float32), shape)
+    corr = scipy.fft.irfft2(spectrum_a * np.conj(scipy.fft.rfft2(img_b, shape)), shape)
+    m = min(20 * n, corr.size)
+    top = np.argpartition(corr, corr.size - m, axis=None)[corr.size - m:]  # the m largest, unordered
     out = []
-    for flat in np.argsort(corr, axis=None)[::-1][: 20 * n]:
+    for flat in top[np.argsort(corr.ravel()[top])[::-1]]:
         r, c = np.unravel_index(flat, shape)
         r = r - shape[0] if r > shape[0] - hb else r
         c = c - shape[1] if c > shape[1] - wb else c

@@ -1,0 +1,99 @@
+"""``dslam merge-grids`` as a whole command (start-up, reading, merging, writing) on a 540 x 540 pair cut
+from the Intel map (``../shared/grid_maps/intel.txt``: window B overlapping A by about 60 %, turned by
+30 degrees), against the same command at another commit, side by side in one run and alternating.
+
+    python experiments/bench_merge_cli.py [--baseline REV] [--reps 7]
+
+``--baseline`` checks REV out into a temporary git worktree and runs its ``dslam`` with this
+environment's Python. Wall seconds of the command (median, min) and the merge's own seconds (the JSON's
+``seconds``). Writes ``bench_merge_cli.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import numpy as np  # noqa: E402
+from common import RESULTS, ROOT, command_line, publish  # noqa: E402
+from merge_trials import make_trial  # noqa: E402
+
+from dslam.io.grid_files import TEXT_FREE, TEXT_OCCUPIED, TEXT_UNKNOWN, read_grid  # noqa: E402
+from dslam.merge.grid import Cell  # noqa: E402
+
+INTEL = ROOT.parent / "shared" / "grid_maps" / "intel.txt"
+COMMAND = ["-m", "dslam.cli.main", "merge-grids"]
+
+
+def write_text_grid(path: Path, cells: np.ndarray) -> Path:
+    v = np.select([cells == Cell.OCCUPIED, cells == Cell.FREE], [TEXT_OCCUPIED, TEXT_FREE], TEXT_UNKNOWN)
+    path.write_text("\n".join(" ".join(map(str, row)) for row in v) + "\n")
+    return path
+
+
+def pair(folder: Path) -> tuple[Path, Path]:
+    trial = make_trial(read_grid(INTEL), np.random.default_rng(3), size=(540, 540), overlap=0.6,
+                       theta=np.radians(30))
+    return write_text_grid(folder / "a.txt", trial.a.cells), write_text_grid(folder / "b.txt", trial.b.cells)
+
+
+def timed(code: Path, a: Path, b: Path, out: Path) -> tuple[float, float]:
+    """Wall seconds of the whole command run from checkout ``code``, and the merge's own seconds."""
+    env = {**os.environ, "PYTHONPATH": str(code)}
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, *COMMAND, str(a), str(b), "--out", str(out)], check=True, env=env,
+                   cwd=code, capture_output=True)
+    wall = time.perf_counter() - t0
+    return wall, json.loads((out / "merged.json").read_text())["seconds"]
+
+
+def table(baseline: str | None, reps: int, command: str) -> str:
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        a, b = pair(tmp)
+        codes = {"this checkout": ROOT}
+        if baseline:
+            subprocess.run(["git", "worktree", "add", "-f", "--detach", str(tmp / "base"), baseline],
+                           cwd=ROOT, check=True, capture_output=True)
+            codes[f"at {baseline}"] = tmp / "base"
+        times = {k: [] for k in codes}
+        try:
+            for _ in range(reps):
+                for label, code in codes.items():
+                    times[label].append(timed(code, a, b, tmp / "out"))
+        finally:
+            if baseline:
+                subprocess.run(["git", "worktree", "remove", "--force", str(tmp / "base")], cwd=ROOT)
+    rows = [f"# dslam merge-grids as a whole command\n\n`{command}`\n",
+            f"A 540 x 540 pair cut from the Intel map (B turned by 30 degrees), {reps} runs each, "
+            "alternating.\n",
+            "| code | command median [s] | command min [s] | merge median [s] |", "|---|---|---|---|"]
+    for label, t in times.items():
+        w, m = np.array(t).T
+        rows.append(f"| {label} | {np.median(w):.2f} | {w.min():.2f} | {np.median(m):.2f} |")
+    if baseline:
+        (w0, _), (w1, _) = (np.array(t).T for t in times.values())
+        rows.append(f"\nRatio of the medians, this checkout to {baseline}: "
+                    f"{np.median(w0) / np.median(w1):.2f}.")
+    return "\n".join(rows) + "\n"
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--baseline", help="a git revision to time beside this checkout")
+    ap.add_argument("--reps", type=int, default=7)
+    ap.add_argument("--out", type=Path, default=RESULTS)
+    a = ap.parse_args(argv)
+    publish(a.out, "bench_merge_cli", table(a.baseline, a.reps, command_line()))
+
+
+if __name__ == "__main__":
+    main()
