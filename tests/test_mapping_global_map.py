@@ -43,3 +43,17 @@ def test_flagged_points_leave_the_map_and_far_points_never_enter():
     assert np.allclose(m.cloud(), [[2.0, 0, 0]], atol=0.01)
     m.add(("r1", 0), pts)  # not yet placed (no loop to the reference): not in the map
     assert len(m.cloud()) == 1 and m.memory_bytes() > 0
+
+
+def test_an_anchor_holds_its_points_to_half_a_centimetre_in_under_ten_bytes_a_point():
+    """Issue 19: int16 centimetres, a label byte and a byte per removal rule; nothing kept transformed."""
+    m = GlobalMap(GlobalMapParams(max_range_m=50.0))
+    pts = _cube(20_000, 1, 90.0)
+    labels = np.random.default_rng(2).integers(0, 4, len(pts)).astype(np.uint8)
+    a, kept = m.add(("r0", 0), pts, make_T(rot_z(0.3), np.array([500.0, -20.0, 3.0])), labels)
+    assert np.array_equal(a.labels, labels[kept]) and len(a.cm) == kept.sum()
+    assert np.abs(a.points - pts[kept]).max() <= 0.005 + 1e-6
+    m.flag(("r0", 0), "motion", np.zeros(len(a.cm), bool))
+    m.flag(("r0", 0), "cross_robot", np.zeros(len(a.cm), bool))
+    assert m.memory_bytes() / m.raw_points() <= 9.0
+    assert np.allclose(a.world, pts[kept] @ rot_z(0.3).T + [500.0, -20.0, 3.0], atol=0.01)

@@ -89,6 +89,9 @@ def map_summary(run: Run, world=None) -> dict:
                                "p99": float(np.percentile(m.update_ms, 99)) if m.update_ms else None,
                                "calls": len(m.update_ms)},
                  "growth": growth(robot)}
+        km = entry["growth"][-1]["distance_m"] / 1000 if entry["growth"] else 0.0
+        entry["bytes_per_map_point"] = robot.map.memory_bytes / max(len(cloud), 1)
+        entry["memory_mb_per_km"] = entry["memory_mb"] / km if km > 0 else None
         entry["dynamic"] = dynamic_removal(m, robot.name)
         if world is not None and T_world_shared is not None and entry["frame"] == "shared":
             own = to_world(m.cloud({robot.name}), T_world_shared)

@@ -2,10 +2,15 @@
 
 Every keyframe (own, or a peer's submap) enters as an *anchor*: its points in its own keyframe frame,
 never moved, plus the anchor's current pose ``T_shared_kf``. When the back end moves poses,
-:meth:`GlobalMap.set_poses` re-transforms only the anchors whose pose changed by more than a tolerance
-(a sliding window moves at most its last 10 keyframes and the frames of peers), and :meth:`cloud`
-concatenates the cached transformed anchors and voxel-filters them (open3d) at ``voxel_m``: one point per
-voxel, so the map's size is bounded by the volume seen, not by the time spent there.
+:meth:`GlobalMap.set_poses` moves only the anchors whose pose changed by more than a tolerance (a
+sliding window moves at most its last 10 keyframes and the frames of peers), and :meth:`cloud`
+transforms the anchors and voxel-filters them (open3d) at ``voxel_m``: one point per voxel, so the map's
+size is bounded by the volume seen, not by the time spent there.
+
+An anchor holds its points as int16 centimetres in the keyframe frame (6 bytes a point, to 5 mm: a
+keyframe's points lie within ``max_range_m``, well inside +-327 m), a label byte where the data has
+labels and a byte per removal rule; the shared-frame points are computed when asked for, never kept
+(issue 19: 8-9 bytes a point, against 26 with float32 points and a cached transformed copy).
 
 Points flagged removed (dynamic, or cleared by another robot's free-space observation) stay in their
 anchor with the flag, so the rules can be measured and re-applied, but never reach :meth:`cloud`.
@@ -36,20 +41,44 @@ class GlobalMapParams(BaseModel):
     column_step_m: float = Field(0.5, gt=0)
 
 
+CM_LIMIT_M = 327.0  # int16 centimetres hold a point this far from its keyframe
+
+
 @dataclass
 class Anchor:
-    points: np.ndarray  # (N, 3) float32, keyframe frame
-    kept: np.ndarray  # (M,) bool over the points as given to GlobalMap.add: those within range
+    cm: np.ndarray  # (N, 3) int16, the points in the keyframe frame, centimetres
     T_shared_kf: np.ndarray | None = None  # None until the anchor's place in the shared frame is known
-    labels: np.ndarray | None = None
-    removed: np.ndarray | None = None  # (N,) bool
-    reasons: dict[str, np.ndarray] = field(default_factory=dict)  # rule name -> (N,) bool
-    world: np.ndarray | None = None  # cached transformed points (shared frame)
+    labels: np.ndarray | None = None  # (N,) uint8, where the data has labels
+    reasons: dict[str, np.ndarray] = field(default_factory=dict)  # rule name -> (N,) bool: removed by it
+
+    @classmethod
+    def of_points(cls, points: np.ndarray, labels: np.ndarray | None = None) -> Anchor:
+        """An anchor of points (N, 3) in metres, keyframe frame (within ``CM_LIMIT_M``)."""
+        cm = np.rint(np.clip(np.asarray(points, float), -CM_LIMIT_M, CM_LIMIT_M) * 100).astype(np.int16)
+        return cls(cm.reshape(-1, 3), None, None if labels is None else np.asarray(labels, np.uint8))
+
+    @property
+    def points(self) -> np.ndarray:
+        """(N, 3) float32, keyframe frame, metres."""
+        return self.cm.astype(np.float32) * np.float32(0.01)
+
+    @property
+    def removed(self) -> np.ndarray:
+        """(N,) bool: removed by any rule."""
+        if not self.reasons:
+            return np.zeros(len(self.cm), bool)
+        return np.logical_or.reduce(list(self.reasons.values()))
+
+    @property
+    def world(self) -> np.ndarray | None:
+        """(N, 3) float32, the points in the shared frame (None before the anchor is placed)."""
+        if self.T_shared_kf is None:
+            return None
+        return transform_points(self.T_shared_kf, self.points).astype(np.float32)
 
     def place(self, T_shared_kf: np.ndarray) -> None:
-        """Put the anchor at ``T_shared_kf`` and cache its points in the shared frame."""
+        """Put the anchor at ``T_shared_kf``."""
         self.T_shared_kf = np.array(T_shared_kf, float)
-        self.world = transform_points(self.T_shared_kf, self.points.astype(np.float64)).astype(np.float32)
 
 
 class GlobalMap:
@@ -60,21 +89,19 @@ class GlobalMap:
         self.update_ms: list[float] = []
 
     def add(self, key: AnchorKey, points: np.ndarray, T_shared_kf: np.ndarray | None = None,
-            labels: np.ndarray | None = None) -> Anchor:
-        """A keyframe's points (keyframe frame, metres), within ``max_range_m`` of its origin."""
-        keep = np.linalg.norm(points, axis=1) <= self.p.max_range_m
-        a = Anchor(np.asarray(points[keep], np.float32), keep, None, None if labels is None else labels[keep])
-        a.removed = np.zeros(len(a.points), bool)
+            labels: np.ndarray | None = None) -> tuple[Anchor, np.ndarray]:
+        """A keyframe's points (keyframe frame, metres), within ``max_range_m`` of its origin; returns the
+        anchor and which of the points given it holds (``kept``, (M,) bool)."""
+        keep = np.linalg.norm(points, axis=1) <= min(self.p.max_range_m, CM_LIMIT_M)
+        a = Anchor.of_points(points[keep], None if labels is None else labels[keep])
         self.anchors[key] = a
         if T_shared_kf is not None:
             self._place(a, T_shared_kf)
-        return a
+        return a, keep
 
     def flag(self, key: AnchorKey, rule: str, mask: np.ndarray) -> None:
         """Mark an anchor's points removed by ``rule`` (mask over the points as added, range-cut)."""
-        a = self.anchors[key]
-        a.reasons[rule] = mask
-        a.removed = np.logical_or.reduce(list(a.reasons.values()))
+        self.anchors[key].reasons[rule] = np.asarray(mask, bool)
 
     def _place(self, a: Anchor, T: np.ndarray) -> None:
         a.place(T)
@@ -112,13 +139,9 @@ class GlobalMap:
         return np.asarray(pc.voxel_down_sample(self.p.voxel_m).points)
 
     def raw_points(self) -> int:
-        return int(sum(len(a.points) for a in self.anchors.values()))
+        return int(sum(len(a.cm) for a in self.anchors.values()))
 
     def memory_bytes(self) -> int:
-        """Bytes held by the anchors (local points, cached transformed points, labels and flags)."""
-        total = 0
-        for a in self.anchors.values():
-            total += a.points.nbytes + (a.world.nbytes if a.world is not None else 0) + a.removed.nbytes
-            total += ((a.labels.nbytes if a.labels is not None else 0)
-                      + sum(m.nbytes for m in a.reasons.values()))
-        return total
+        """Bytes held by the anchors (points, labels and removal flags)."""
+        return int(sum(a.cm.nbytes + (a.labels.nbytes if a.labels is not None else 0)
+                       + sum(m.nbytes for m in a.reasons.values()) for a in self.anchors.values()))

@@ -87,15 +87,15 @@ class RobotMap:
                             grid_columns(grid, self.cfg.points.column_step_m, self.cfg.sensor_height_m))
 
     def _add_own(self, kf) -> None:
-        a = self.points.add((self.name, kf.id), kf.cloud, None, kf.labels)
+        a, kept = self.points.add((self.name, kf.id), kf.cloud, None, kf.labels)
         h = self._heights.pop(kf.id)
         if h is not None:
-            h = h[a.kept]
+            h = h[kept]
             self._may_clear[kf.id] = (h > self.cfg.clear_above_m) & (h < self.cfg.clear_below_m)
         else:
-            self._may_clear[kf.id] = np.zeros(len(a.points), bool)  # no ground, no safe clearing
+            self._may_clear[kf.id] = np.zeros(len(a.cm), bool)  # no ground, no safe clearing
         if kf.dynamic is not None:
-            self.points.flag((self.name, kf.id), MOTION, kf.dynamic[a.kept])
+            self.points.flag((self.name, kf.id), MOTION, kf.dynamic[kept])
 
     def finish(self) -> None:
         """End of the data: decide the keyframes still waiting for later scans."""

@@ -77,19 +77,19 @@ def _map_arrays(m: MapResult) -> dict[str, np.ndarray]:
     rules = list(dict.fromkeys(r for a in anchors for r in a.reasons))  # in the order the rules ran
     out = {"robot": np.array([k[0] for k in keys], dtype=str),
            "kf": np.array([k[1] for k in keys], np.int64),
-           "sizes": np.array([len(a.points) for a in anchors], np.int64),
-           "points": np.concatenate([a.points for a in anchors]) if anchors else np.zeros((0, 3), np.float32),
+           "sizes": np.array([len(a.cm) for a in anchors], np.int64),
+           "points_cm": np.concatenate([a.cm for a in anchors]) if anchors else np.zeros((0, 3), np.int16),
            "T": np.array([a.T_shared_kf if a.T_shared_kf is not None else np.full((4, 4), np.nan)
                           for a in anchors]).reshape(-1, 4, 4),
            "has_labels": np.array([a.labels is not None for a in anchors], bool),
            "rules": np.array(rules, str)}
     if any(a.labels is not None for a in anchors):
         out["labels"] = np.concatenate([
-            a.labels if a.labels is not None else np.zeros(len(a.points), np.uint8) for a in anchors
+            a.labels if a.labels is not None else np.zeros(len(a.cm), np.uint8) for a in anchors
         ])
     for r in rules:
         out[f"rule.{r}.has"] = np.array([r in a.reasons for a in anchors], bool)
-        out[f"rule.{r}"] = np.concatenate([a.reasons.get(r, np.zeros(len(a.points), bool)) for a in anchors])
+        out[f"rule.{r}"] = np.concatenate([a.reasons.get(r, np.zeros(len(a.cm), bool)) for a in anchors])
     if m.raster is not None:
         out["raster.heights"], out["raster.origin_xy"] = m.raster.heights, m.raster.origin_xy
         out["raster.cell_m"] = np.array(m.raster.cell_m)
@@ -103,13 +103,12 @@ def _map_from(z: dict, meta: dict) -> MapResult:
     ends = np.cumsum(z["sizes"])
     starts = ends - z["sizes"]
     anchors = {}
+    # float32 metres in results written before issue 19
+    cm = z["points_cm"] if "points_cm" in z else Anchor.of_points(z["points"]).cm
     for n, (robot, kf) in enumerate(zip(z["robot"], z["kf"])):
         s = slice(int(starts[n]), int(ends[n]))
-        pts = z["points"][s]
-        a = Anchor(pts, np.ones(len(pts), bool), None, z["labels"][s] if z["has_labels"][n] else None)
+        a = Anchor(cm[s], None, z["labels"][s] if z["has_labels"][n] else None)
         a.reasons = {str(r): z[f"rule.{r}"][s] for r in z["rules"] if z[f"rule.{r}.has"][n]}
-        a.removed = (np.logical_or.reduce(list(a.reasons.values())) if a.reasons
-                     else np.zeros(len(pts), bool))
         if not np.isnan(z["T"][n]).any():
             a.place(z["T"][n])
         anchors[(str(robot), int(kf))] = a
