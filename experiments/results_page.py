@@ -39,6 +39,8 @@ EXPERIMENTS = [  # (results file, what it reproduces, command)
     ("loop_noise.md", "the loop factors' noise from measured residuals", ["experiments/loop_noise.py"]),
     ("bench_merge_cli.md", "dslam merge-grids as a whole command on a 540 x 540 pair",
      ["experiments/bench_merge_cli.py", "--baseline", "ccad257"]),
+    ("map_memory.md", "the global map's bytes a point, as run and in today's layout",
+     ["experiments/map_memory.py"]),
     ("bench_journal.md", "what a networked robot's checkpoint journal costs a keyframe",
      ["experiments/bench_journal.py"]),
 ]
