@@ -77,7 +77,8 @@ class PoseSource(str, Enum):
     ODOMETRY = "odometry"  # KISS-ICP's pose, as the paper's messages carry
     ESTIMATE = "estimate"  # the back end's estimate of it, just after the keyframe's step (GNSS-corrected)
     # the estimate, and with every submap an earlier keyframe's estimate now and its fix (comm.settle_after):
-    # the sender's later fixes and loops have settled it, and peers tie that fix to it
+    # the sender's later fixes and loops have settled it, and peers tie that fix to it; every pose the
+    # robot hands out in the frame where GNSS first placed ENU (dslam.robot.shared_poses)
     SETTLED = "settled"
 
 

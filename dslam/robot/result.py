@@ -52,7 +52,7 @@ def robot_result(robot, extra: dict) -> RobotResult:
                                 list(b.inputs))
     loops = _loops(robot.loops) if robot.cfg.loops.enabled else None
     return RobotResult(robot.name, robot.reference, np.array(robot.front.times, float), robot.poses,
-                       robot.corrected_poses(), _keyframes(kfs), robot.backend.trajectory(),
+                       robot.corrected_poses(), _keyframes(kfs), robot.shared.trajectory(),
                        robot.T_reference_own(), counters, robot.clock.as_dict(),
                        {k: list(v) for k, v in robot.publisher.submap_bytes.items()}, backend, loops,
                        _map(robot.map), extra, robot.clock.cpu_dict())

@@ -33,6 +33,7 @@ from dslam.robot.journal import NullJournal
 from dslam.robot.loop_sync import make_loop_sync
 from dslam.robot.publisher import Publisher, submap_messages
 from dslam.robot.shared_frame import FrameChain
+from dslam.robot.shared_poses import SharedPoses
 
 log = logging.getLogger(__name__)
 
@@ -44,6 +45,8 @@ class Robot:
         self.front = FrontEnd(cfg.odometry, cfg.keyframes, cfg.grid, name)
         self.loops = LoopDetector(cfg.loops, name) if cfg.loops.enabled else NullLoopDetector()
         self.backend = make_backend(cfg.backend)
+        # the back end's outputs in the frame the robot shares its poses in (anchored to ENU if it settles)
+        self.shared = SharedPoses(self.backend, anchored=cfg.comm.pose is PoseSource.SETTLED)
         self.sync = make_loop_sync(cfg.loops.enabled, cfg.backend.enabled, self.loops, self.backend)
         self.reference = cfg.backend.reference or cfg.robots[0].name
         self.frames = FrameChain(name, self.reference)
@@ -94,6 +97,7 @@ class Robot:
             self.map.on_keyframe(kf, grid)
         with self.clock.stage(Stage.BACKEND):
             self.backend.add_keyframe(kf.id, kf.T_odom_lidar, self._gnss(kf.gnss))
+            self.shared.observe()
         with self.clock.stage(Stage.LOOPS):
             self.loops.add_own(kf.id, grid, kf.T_odom_lidar, stacked)
         self._sync_loops()
@@ -160,7 +164,7 @@ class Robot:
         With GNSS the estimate follows the fixes, so a peer can place it with one rigid frame transform."""
         if self.cfg.comm.pose is PoseSource.ODOMETRY:
             return kf.T_odom_lidar
-        return self.backend.estimate[kf.id]
+        return self.shared.pose(kf.id)
 
     def _settled(self) -> Settled | None:
         """With ``comm.pose: settled``, the keyframe ``comm.settle_after`` before the newest as the back end
@@ -168,7 +172,7 @@ class Robot:
         if self.cfg.comm.pose is not PoseSource.SETTLED:
             return None
         j = self.keyframes[max(0, len(self.keyframes) - 1 - self.cfg.comm.settle_after)]
-        return Settled(j.id, self.backend.estimate[j.id], j.gnss)
+        return Settled(j.id, self.shared.pose(j.id), j.gnss)
 
     def _gnss(self, fix) -> GnssObs | None:
         """A fix in the team's ENU frame, when there is one and the robot uses fixes (``gnss.use``)."""
@@ -184,8 +188,8 @@ class Robot:
             self.refresh_map()
 
     def _estimate(self) -> tuple[dict, dict]:
-        frames = {p: self.backend.frame_transform(p) for p in self.backend.peers}
-        return self.backend.trajectory(), frames
+        frames = {p: self.shared.frame_transform(p) for p in self.backend.peers}
+        return self.shared.trajectory(), frames
 
     def refresh_map(self) -> None:
         """Move the global map to the current estimate (shared frame once a loop reaches the reference)."""
@@ -202,7 +206,7 @@ class Robot:
         odom = self.poses
         if isinstance(self.backend, NullBackend) or not self.keyframes:
             return odom
-        est = self.backend.trajectory()
+        est = self.shared.trajectory()
         kfs = self.keyframes
         return reanchor(odom, np.array([k.frame_index for k in kfs]), np.array([k.T_odom_lidar for k in kfs]),
                         np.array([est[k.id] for k in kfs]))
@@ -215,7 +219,7 @@ class Robot:
 
     def shared_frame(self):
         """This robot's :class:`dslam.comm.messages.SharedFrame` now (None before it has joined)."""
-        return self.frames.resolve(self.backend.frame_transform)
+        return self.frames.resolve(self.shared.frame_transform)
 
     def result(self, extra: dict | None = None):
         """What the robot computed, as a :class:`dslam.results.RobotResult`."""

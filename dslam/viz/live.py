@@ -34,7 +34,7 @@ class LiveRecorder(NullObserver):
     def _world(self, robot, kf_id: int) -> np.ndarray | None:
         T = robot.T_reference_own()
         est = robot.backend.estimate.get(kf_id)
-        return None if T is None or est is None else T @ est
+        return None if T is None or est is None else T @ robot.shared.T_shared_odom() @ est
 
     def after_step(self, robots: list, k: int, t: float) -> None:
         robot, rr = robots[k], self.rr
