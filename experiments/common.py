@@ -44,11 +44,12 @@ def _resolved(c: Condition) -> dict:
     return load_config(c.config, c.overrides).model_dump(mode="json")
 
 
-def _run(c_out) -> dict:
-    c, out = c_out
+def _run(job) -> dict:
+    c, out, cwd = job
     from dslam.config import load_config
     from dslam.pipeline import Pipeline
 
+    os.chdir(cwd)  # the driver's: a path in an override is relative to it (a Ray worker starts elsewhere)
     return Pipeline(load_config(c.config, c.overrides), out).run()
 
 
@@ -111,8 +112,8 @@ def run_conditions(conditions: list[Condition], root: Path = RUNS, run_on=None,
             todo.append(c)
     if todo and not cached_only:
         # absolute paths: a Ray worker runs in a copy of experiments/
-        jobs = [(Condition(c.name, Path(c.config).resolve(), c.overrides), (root / c.name).resolve())
-                for c in todo]
+        jobs = [(Condition(c.name, Path(c.config).resolve(), c.overrides), (root / c.name).resolve(),
+                 os.getcwd()) for c in todo]
         for c, s in zip(todo, tracked(run_on.map(_run, jobs), len(jobs))):
             (root / c.name / "resolved.json").write_text(json.dumps({"_cache_epoch": CACHE_EPOCH,
                                                                      **_resolved(c)}))

@@ -34,26 +34,35 @@ class RayExecutor:
     the cores by default) unless ``RAY_ADDRESS`` names a cluster; else the cluster at that address."""
 
     def __init__(self, address: str, workers: int | None = None):
+        self.address, self.workers, self.ray = address, workers, None
+
+    def _start(self):
+        """Ray, initialised at the first sweep that runs anything (a ``--cached`` table starts none)."""
+        if self.ray is not None:
+            return self.ray
         try:
             import ray
         except ImportError:
             raise SystemExit("--ray needs Ray: pip install 'dslam[cluster]'") from None
-        self.ray = ray
         # the scripts' modules travel to the workers with the task (experiments/ is no package)
         env = {"working_dir": str(HERE), "excludes": ["results/", "__pycache__/"],
                "env_vars": {"OPENBLAS_NUM_THREADS": "1"}}
         if not ray.is_initialized():
-            if address == "auto" and not os.environ.get("RAY_ADDRESS"):
-                ray.init(num_cpus=workers, runtime_env=env, include_dashboard=False, log_to_driver=False)
+            if self.address == "auto" and not os.environ.get("RAY_ADDRESS"):  # a Ray of its own
+                ray.init(address="local", num_cpus=self.workers, runtime_env=env, include_dashboard=False,
+                         log_to_driver=False)
             else:
-                ray.init(address=None if address == "auto" else address, runtime_env=env)
+                ray.init(address=None if self.address == "auto" else self.address, runtime_env=env)
         log.info("Ray: %s CPUs", ray.cluster_resources().get("CPU"))
+        self.ray = ray
+        return ray
 
     def map(self, fn: Callable, jobs: list) -> Iterator:
-        task = self.ray.remote(num_cpus=1)(fn)
+        ray = self._start()
+        task = ray.remote(num_cpus=1)(fn)
         refs = [task.remote(job) for job in jobs]
         for ref in refs:  # in the jobs' order; the tasks run meanwhile
-            yield self.ray.get(ref)
+            yield ray.get(ref)
 
 
 def make_executor(ray: str | None, workers: int | None):

@@ -16,7 +16,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-from common import Condition, command_line, extra, parser, publish, run_conditions  # noqa: E402
+from common import Condition, command_line, executor, extra, parser, publish, run_conditions  # noqa: E402
 
 from dslam.eval.recall import pr_curve  # noqa: E402
 from dslam.loops.detector import DEFAULT_MIN_SCORE, PlaceDescriptor  # noqa: E402
@@ -73,7 +73,8 @@ def plot(summary: dict, path: Path) -> None:
 
 def main(argv=None) -> None:
     a = parser(__doc__, "pr").parse_args(argv)
-    summary = run_conditions([Condition("pr", a.config, ["eval.pr_data=true"] + extra(a))], a.runs, 1)["pr"]
+    summary = run_conditions([Condition("pr", a.config, ["eval.pr_data=true"] + extra(a))], a.runs,
+                             executor(a))["pr"]
     publish(a.out, "pr_curves", table(summary, command_line()))
     plot(summary, a.out / "pr_curves.png")
 

@@ -28,20 +28,19 @@ from pydantic import BaseModel, ConfigDict, Field
 from dslam.core.geometry import rotation_angle, transform_points
 
 AnchorKey = tuple[str, int]  # (robot, keyframe id)
+CM_LIMIT_M = 327.0  # int16 centimetres hold a point this far from its keyframe
 
 
 class GlobalMapParams(BaseModel):
     model_config = ConfigDict(extra="forbid")
     enabled: bool = True
     voxel_m: float = Field(0.25, gt=0, description="leaf size of the voxel filter")
-    max_range_m: float = Field(50.0, gt=0, description="keyframe points farther than this stay out")
+    max_range_m: float = Field(50.0, gt=0, le=CM_LIMIT_M,
+                               description="keyframe points farther than this stay out")
     move_tolerance_m: float = Field(0.01, ge=0, description="re-transform an anchor that moved more")
     move_tolerance_rad: float = Field(0.001, ge=0)
     peer_columns: bool = Field(True, description="peers' 2.5D submaps enter as cell columns")
     column_step_m: float = Field(0.5, gt=0)
-
-
-CM_LIMIT_M = 327.0  # int16 centimetres hold a point this far from its keyframe
 
 
 @dataclass
@@ -92,7 +91,7 @@ class GlobalMap:
             labels: np.ndarray | None = None) -> tuple[Anchor, np.ndarray]:
         """A keyframe's points (keyframe frame, metres), within ``max_range_m`` of its origin; returns the
         anchor and which of the points given it holds (``kept``, (M,) bool)."""
-        keep = np.linalg.norm(points, axis=1) <= min(self.p.max_range_m, CM_LIMIT_M)
+        keep = np.linalg.norm(points, axis=1) <= self.p.max_range_m
         a = Anchor.of_points(points[keep], None if labels is None else labels[keep])
         self.anchors[key] = a
         if T_shared_kf is not None:
@@ -126,13 +125,13 @@ class GlobalMap:
         return n
 
     def placed(self) -> list[tuple[AnchorKey, Anchor]]:
-        return [(k, a) for k, a in self.anchors.items() if a.world is not None]
+        return [(k, a) for k, a in self.anchors.items() if a.T_shared_kf is not None]
 
     def cloud(self, robots: set[str] | None = None, keys: set[AnchorKey] | None = None) -> np.ndarray:
         """(M, 3) voxel-filtered points of the placed anchors (of ``robots`` only, or of ``keys`` only, if
         given), shared frame."""
         parts = [a.world[~a.removed] for k, a in self.placed()
-                 if (robots is None or k[0] in robots) and (keys is None or k in keys)]
+                 if (robots is None or k[0] in robots) and (keys is None or k in keys)]  # world: computed
         if not parts:
             return np.zeros((0, 3))
         pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.vstack(parts).astype(np.float64)))

@@ -57,7 +57,9 @@ class Robot:
                                max_per_s=cfg.comm.max_submaps_per_s)
         self.journal = NullJournal()  # a networked robot journals what builds its state (robot.journal)
         self.joined_at_s: float | None = None  # robot clock at the first keyframe placed in the shared frame
-        self._fixes_settled: dict[str, int] = {}  # per peer, the last settled keyframe whose fix was taken
+        # per peer, the settled keyframes whose fix was taken (one id a keyframe: bounded like the inbox's
+        # record of the peer's keyframes)
+        self._fixes_settled: dict[str, set[int]] = {}
         self.failures: list[str] = []  # parts that failed (reported in summary.json; outputs still written)
 
     @property
@@ -149,15 +151,17 @@ class Robot:
         """A peer's GNSS fix into the back end: the settled keyframe's, on its settled pose, once per
         keyframe, if the peer settles (``comm.pose: settled``); else the submap's own, on the pose sent."""
         if h.settled is not None:
-            if h.settled.keyframe_id <= self._fixes_settled.get(sender, -1):
+            taken = self._fixes_settled.setdefault(sender, set())
+            if h.settled.keyframe_id in taken:  # the settled keyframe's other submaps, or a resend
                 return
-            self._fixes_settled[sender] = h.settled.keyframe_id
             pose, fix = h.settled.T_odom_lidar, self._gnss(h.settled.gnss)
         else:
             pose, fix = h.T_odom_lidar, self._gnss(h.gnss)
         if fix is not None:
             with self.clock.stage(Stage.BACKEND):
                 self.backend.add_peer_gnss(sender, pose, fix)
+        if h.settled is not None:  # taken once entered (a message may arrive late, out of order)
+            taken.add(h.settled.keyframe_id)
 
     def _sent_pose(self, kf: Keyframe) -> np.ndarray:
         """The pose sent with keyframe ``kf``'s submap (``comm.pose``): odometry, or the back end's estimate.
