@@ -7,7 +7,8 @@ Conditions, in the order they run: no GNSS (the demo, shared through the cache);
 back end's estimate (``comm.pose=estimate``, what the GNSS runs send: a peer's corrected path, so that one
 rigid frame transform places it) instead of the odometry pose; RTK and the standard receiver with each
 fix tied to its keyframe's settled pose (``comm.pose=settled``: the keyframe re-sent ``comm.settle_after``
-keyframes later, as the sender's back end then estimates it); RTK with the odometry pose (a peer's raw
+keyframes later, as the sender's back end then estimates it, every pose in the frame where GNSS first
+placed ENU); RTK with the odometry pose (a peer's raw
 path on one rigid transform); RTK and the standard receiver without loops. The GNSS runs leave the global
 map out (it does not feed back into the trajectories). Writes ``gnss.md`` and ``gnss.png`` (trajectories in
 the shared frame).
@@ -33,8 +34,8 @@ CONDITIONS = {  # name: (label, overrides)
                ["backend.kind=sliding_window", "comm.send=[2.5d]"]),
     "gnss_rtk": ("RTK + loops, estimate sent", RTK + LEAN + ESTIMATE),
     "gnss_standard": ("standard GNSS + loops, estimate sent", STANDARD + LEAN + ESTIMATE),
-    "gnss_rtk_settled": ("RTK + loops, estimate sent, fixes on settled poses", RTK + LEAN + SETTLED),
-    "gnss_standard_settled": ("standard GNSS + loops, estimate sent, fixes on settled poses",
+    "gnss_rtk_settled": ("RTK + loops, settled poses sent (anchored to ENU)", RTK + LEAN + SETTLED),
+    "gnss_standard_settled": ("standard GNSS + loops, settled poses sent (anchored to ENU)",
                               STANDARD + LEAN + SETTLED),
     "loops_estimate": ("no GNSS, loops, estimate sent", LEAN + ESTIMATE),
     "gnss_rtk_odompose": ("RTK + loops, odometry sent", RTK + LEAN + ODOMETRY),

@@ -32,3 +32,19 @@ def test_keyframe_cloud_is_downsampled_and_keeps_labels():
     assert sel.offer(1, 0.1, make_T(t=np.array([10.0, 0, 0])), np.zeros((0, 3))) is None
     down, none = voxel_downsample(PTS, 1.0)
     assert none is None and len(down) <= len(PTS)
+
+
+def test_the_voxel_filter_gives_open3d_s_points_and_first_labels():
+    """Issue 19: the numpy filter against open3d's ``voxel_down_sample_and_trace`` (same grid: from the
+    cloud's minimum corner), point for point once both are sorted."""
+    import open3d as o3d
+
+    rng = np.random.default_rng(4)
+    pts = np.concatenate([rng.uniform(-40, 40, (3000, 3)) * [1, 1, 0.05], rng.normal(0, 5, (3000, 3))])
+    labels = rng.integers(0, 4, len(pts)).astype(np.uint8)
+    down, lab = voxel_downsample(pts, 0.5, labels)
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+    ref, _, idx = pc.voxel_down_sample_and_trace(0.5, pc.get_min_bound(), pc.get_max_bound())
+    ref_pts, ref_lab = np.asarray(ref.points), labels[[ix[0] for ix in idx]]
+    a, b = np.lexsort(down.T), np.lexsort(ref_pts.T)
+    assert np.allclose(down[a], ref_pts[b], atol=1e-9) and np.array_equal(lab[a], ref_lab[b])

@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import open3d as o3d
 from pydantic import BaseModel, ConfigDict, Field
 
 from dslam.core.geometry import inv, rotation_angle
@@ -39,15 +38,22 @@ class Keyframe:
 
 
 def voxel_downsample(points: np.ndarray, voxel_m: float, labels: np.ndarray | None = None):
-    """One point per voxel (open3d's voxel filter; labels follow by nearest kept point's source)."""
+    """One point per voxel, the centroid of its points, voxels counted from the cloud's minimum corner
+    (open3d's ``voxel_down_sample_and_trace`` grid); a voxel's label is its first point's. Voxels in
+    order of their index. In numpy: open3d's trace hands every voxel's sources back as Python lists,
+    five times slower on a scan (issue 19)."""
     if len(points) == 0:
         return points, labels
-    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
-    if labels is None:
-        return np.asarray(pc.voxel_down_sample(voxel_m).points), None
-    down, _, idx = pc.voxel_down_sample_and_trace(voxel_m, pc.get_min_bound(), pc.get_max_bound())
-    first = np.array([ix[0] for ix in idx], dtype=int)
-    return np.asarray(down.points), labels[first]
+    points = np.asarray(points, float)
+    k = np.floor((points - points.min(axis=0)) / voxel_m).astype(np.int64)
+    dims = k.max(axis=0) + 1
+    key = (k[:, 0] * dims[1] + k[:, 1]) * dims[2] + k[:, 2]
+    order = np.argsort(key, kind="stable")  # stable: a voxel's first point is its first in the input
+    ks = key[order]
+    starts = np.flatnonzero(np.r_[True, ks[1:] != ks[:-1]])
+    counts = np.diff(np.r_[starts, len(ks)])
+    centroids = np.add.reduceat(points[order], starts, axis=0) / counts[:, None]
+    return centroids, None if labels is None else labels[order[starts]]
 
 
 class KeyframeSelector:
