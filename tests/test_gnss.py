@@ -110,6 +110,11 @@ def test_a_settling_peer_s_fixes_enter_once_each_on_the_pose_it_settled(tiny_sim
         team.run()
         r0, r1 = team.robots
         seen[pose] = [e for e in r0.backend.inputs if type(e).__name__ == "PeerGnssAdded"]
+        # the frame its poses are reported in travels with its result, for placing its odometry alike
+        G = r1.result().extra.get("T_shared_odom")
+        assert (G is not None) == (pose == "settled")
+        if G is not None:
+            assert np.allclose(G, r1.shared.T_shared_odom())
     n = len(r1.keyframes)
     assert n > 6
     settled, at_once = seen["settled"], seen["estimate"]

@@ -29,7 +29,9 @@ def shared_frame_tracks(run: Run) -> tuple[dict, dict, dict]:
         if T is None:
             continue
         est[r.name] = T[None] @ r.corrected
-        odo[r.name] = T[None] @ r.odometry
+        # odometry into the frame the robot reports its poses in (anchored to ENU with comm.pose: settled)
+        G = np.asarray(r.extra.get("T_shared_odom", np.eye(4)), float)
+        odo[r.name] = (T @ G)[None] @ r.odometry
         if r.name in truth and ref in truth:
             gt[r.name] = inv(truth[ref].T_world_start)[None] @ truth[r.name].gt_world
     return est, odo, gt

@@ -51,6 +51,8 @@ def robot_result(robot, extra: dict) -> RobotResult:
         backend = BackendResult(robot.cfg.backend.kind.value, list(b.step_ms), list(b.step_keyframes),
                                 list(b.inputs))
     loops = _loops(robot.loops) if robot.cfg.loops.enabled else None
+    if robot.shared.E0 is not None:  # the robot's poses are anchored to ENU (comm.pose: settled)
+        extra = {**extra, "T_shared_odom": robot.shared.T_shared_odom().tolist()}
     return RobotResult(robot.name, robot.reference, np.array(robot.front.times, float), robot.poses,
                        robot.corrected_poses(), _keyframes(kfs), robot.shared.trajectory(),
                        robot.T_reference_own(), counters, robot.clock.as_dict(),
