@@ -90,12 +90,13 @@ shared frame, r2 through r1 from its 111.6 s on (issue 16's transitive frame). J
 3.55 / 2.19 / 5.11 m, against 3.76 / 1.80 / 4.94 m for odometry placed with the same frames; 73 loops
 between robots and 5 own, none false.
 
-GNSS on `kitti` ([gnss.md](#gnssmd), at commit 4d9fd68), with the submaps carrying each robot's
-estimate (the peer re-sending its corrected path, so that one rigid frame transform places it): a standard
-receiver (1.5 m) with loops gives joint ATE 0.81 / 0.71 m against 3.13 / 2.60 m with loops alone; RTK
-with loops 0.53 / 0.15 m (issue 16's goal: 0.15 m each), against 7.08 / 3.26 m with the odometry pose
-sent. What keeps r0 at 0.53 m is below under [Measurements outside the experiment
-tables](#other-measurements). Without GNSS the pose sent changes nothing (3.14 / 2.61 m).
+GNSS on `kitti` ([gnss.md](#gnssmd); its first rows at commit 4d9fd68, the settled rows at 428beac):
+RTK with loops gives joint ATE 0.05 / 0.05 m with `comm.pose: settled` (each fix re-sent with its
+keyframe's settled pose, every pose anchored where GNSS first placed ENU; issue 16's goal: 0.15 m each),
+0.53 / 0.15 m with the estimate sent at once, 7.08 / 3.26 m with the odometry pose. A standard receiver
+(1.5 m) with loops gives 0.81 / 0.71 m with the estimate and 1.21 / 0.84 m settled, against 3.13 /
+2.60 m with loops alone. How the settled mode came about is below under [Measurements outside the
+experiment tables](#other-measurements). Without GNSS the pose sent changes nothing (3.14 / 2.61 m).
 
 [pr_curves.md](#pr_curvesmd), now on `kitti`, is where RING's threshold comes from: its recall is
 highest (0.425) from 0.94 down, so 0.85 loses no revisit; ICP and PCM, not the threshold, keep the
@@ -227,10 +228,15 @@ verified candidate.
   --workers 2` at commit 4d9fd68). Replaying the RTK run's recorded back-end inputs
   (`experiments/backend_timing.py`'s replay, sliding window with its pass): the default 0.53 / 0.15 m;
   with a peer's fixes holding `e`, 0.46 / 0.72 m; with loop roll and pitch at 0.01 rad (three times
-  tighter than their measured residuals) 0.41 / 0.13 m. What limits r0 is a rotation of r1's frame
-  against r0's of 3.8 / 7.8 mrad (roll / pitch): each robot's estimates at sending differ from its final
-  trajectory by 2.7 / 2.6 mrad (r0's loop keyframes) and 2.4 / 11 mrad (r1's), 0.24 m median, and one
-  rigid frame transform is fitted to the sent poses.
+  tighter than their measured residuals) 0.41 / 0.13 m. What limited r0 was r1's transform of r0's frame,
+  5.7 / 6.5 mrad (roll / pitch) and 0.57 m in height off (against the two trajectories' alignments to the
+  truth): each robot's estimates at sending differ from its final trajectory by 2.7 / 2.6 mrad (r0's loop
+  keyframes) and 2.4 / 11 mrad (r1's), 0.24 m median. Two causes, two fixes (issue 16): the newest keyframe
+  of a window is its least certain one, so each fix is re-sent with its keyframe's pose 9 keyframes later
+  (joint 0.45 / 0.13 m at commit 919aa46; transform 4.2 / 6.2 mrad, 0.39 m off); and r0's window held
+  `e`'s pitch 5-14 mrad off where its final pass put it all through the run (replayed), which moved
+  every pose it sent against its final trajectory, so every pose a robot hands out is anchored where GNSS
+  first placed ENU (0.05 / 0.05 m at 428beac; transform 0.1 mrad, 2 cm off).
 - **The effects one at a time on 04** (`python experiments/realism.py --sequences 04 --effects-on 04
   --workers 2 --out <folder>`; 04 is a straight road, 271 frames, and 2.5 times its published drift):
   0.89 % with everything on (KISS-ICP on the real scans: 0.36 %). Switched off one at a time: the

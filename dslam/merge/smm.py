@@ -135,8 +135,9 @@ def _correlation_shifts(near_a: np.ndarray, moved_b: np.ndarray, n: int) -> list
     img_b = np.zeros((hb, wb), np.float32)  # single precision: counts of a few thousand cells are exact
     img_b[q[:, 1], q[:, 0]] = 1.0
     shape = (scipy.fft.next_fast_len(h + hb, real=True), scipy.fft.next_fast_len(w + wb, real=True))
-    spectrum_a = scipy.fft.rfft2(near_a.astype(np.float32), shape)
-    corr = scipy.fft.irfft2(spectrum_a * np.conj(scipy.fft.rfft2(img_b, shape)), shape)
+    spectrum_a = scipy.fft.rfft2(near_a.astype(np.float32), shape, workers=-1)  # every core
+    corr = scipy.fft.irfft2(spectrum_a * np.conj(scipy.fft.rfft2(img_b, shape, workers=-1)), shape,
+                            workers=-1)
     m = min(20 * n, corr.size)
     top = np.argpartition(corr, corr.size - m, axis=None)[corr.size - m:]  # the m largest, unordered
     out = []
