@@ -90,6 +90,8 @@ def header_flags(h: Header) -> int:
 
 # -- reading -------------------------------------------------------------------------------------------
 class Reader:
+    """Reads a message's bytes front to back; running past the end is a :class:`TruncatedMessage`."""
+
     def __init__(self, data: bytes, offset: int):
         self.data, self.pos = data, offset
 
@@ -106,6 +108,7 @@ class Reader:
 
     def rest(self) -> bytes:
         return self.take(len(self.data) - self.pos)
+
 
 def read_name(r: Reader, what: str) -> str:
     (n,) = r.unpack("<B")
