@@ -13,9 +13,9 @@ from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
-from scipy.ndimage import affine_transform
 
 from dslam.core.errors import DataError
+from dslam.merge.raster import resample_nearest
 
 
 class Cell(IntEnum):
@@ -105,10 +105,8 @@ def warp(b: OccupancyGrid, T: MapTransform, shape: tuple[int, int], c_a: np.ndar
     """Grid B resampled into a grid of ``shape`` in A's frame (nearest cell; outside B is unknown)."""
     c, s = np.cos(T.theta), np.sin(T.theta)
     R = np.array([[c, -s], [s, c]])
-    # output (x, y) -> input (x, y): p_B = R^T (p_A - c_A - t) + c_B; affine_transform works in (row, col)
+    # output (x, y) -> input (x, y): p_B = R^T (p_A - c_A - t) + c_B; the resampling works in (row, col)
     M_xy = R.T
     off_xy = b.centre - R.T @ (c_a + np.array([T.dx, T.dy]))
-    M = M_xy[::-1, ::-1]
-    out = affine_transform(b.cells, M, offset=off_xy[::-1], output_shape=shape, order=0, mode="constant",
-                           cval=int(Cell.UNKNOWN))
+    out = resample_nearest(b.cells, M_xy[::-1, ::-1], off_xy[::-1], shape, int(Cell.UNKNOWN))
     return OccupancyGrid(out.astype(np.int8), b.resolution_m)

@@ -20,9 +20,9 @@ from __future__ import annotations
 from enum import Enum
 
 import numpy as np
-from scipy.ndimage import distance_transform_cdt
 
 from dslam.merge.grid import Cell, MapTransform, OccupancyGrid, check_pair
+from dslam.merge.raster import taxicab_distance
 
 
 class ObjectiveKind(str, Enum):
@@ -69,7 +69,7 @@ class PairObjective:
         mask = g.cells == c
         if not mask.any():
             return np.full(g.shape, float(sum(g.shape)))
-        return distance_transform_cdt(~mask, metric="taxicab").astype(np.float32)
+        return taxicab_distance(~mask).astype(np.float32)
 
     def __call__(self, T: MapTransform) -> float:
         self.evaluations += 1

@@ -21,11 +21,10 @@ from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
-import scipy.fft
 from pydantic import BaseModel, ConfigDict, Field
-from scipy.ndimage import binary_dilation
 
 from dslam.merge.grid import Cell, MapTransform, OccupancyGrid, check_pair, wrap
+from dslam.merge.raster import dilate3
 
 
 class Translation(str, Enum):
@@ -88,13 +87,14 @@ def smm(a: OccupancyGrid, b: OccupancyGrid, p: SmmParams = SmmParams()) -> list[
     """Ranked (theta, dx, dy) hypotheses placing B in A (best first)."""
     check_pair(a, b)
     occ_a, occ_b = a.points(Cell.OCCUPIED), b.points(Cell.OCCUPIED)
-    near_a = binary_dilation(a.occupied, np.ones((3, 3), bool))
+    near_a = dilate3(a.occupied)
     hs_a, hs_b = hough_spectrum(occ_a, a.centre, p.n_theta), hough_spectrum(occ_b, b.centre, p.n_theta)
     # a(theta) = b(theta - rot): the shift of a against b is the rotation of B into A
     rots = [k * np.pi / p.n_theta for k in _peaks(_circular_xcorr(hs_a, hs_b), p.rotations, circular=True)]
     span = int(max(a.shape + b.shape)) * 2
     lo = -span // 2
     xa, ya = _spectrum(occ_a[:, 0], lo, span), _spectrum(occ_a[:, 1], lo, span)
+    correlate = _Correlator(near_a, occ_b) if p.translation is Translation.CORRELATION else None
     out = []
     for rot in rots:
         for theta in (rot, rot + np.pi):
@@ -107,7 +107,7 @@ def smm(a: OccupancyGrid, b: OccupancyGrid, p: SmmParams = SmmParams()) -> list[
                        for k in _peaks(_circular_xcorr(ya, yb), p.translations, circular=True)]
                 shifts = [(dx, dy) for dx in dxs for dy in dys]
             else:
-                shifts = _correlation_shifts(near_a, moved, p.translations ** 2)
+                shifts = correlate.shifts(moved, p.translations ** 2)
             for dx, dy in shifts:
                 T = MapTransform(dx, dy, wrap(theta))
                 out.append(Hypothesis(T, tolerant_overlap(near_a, occ_b, T, a, b)))
@@ -126,31 +126,53 @@ def tolerant_overlap(near_a: np.ndarray, occ_b: np.ndarray, T: MapTransform, a: 
     return float(hit.mean())
 
 
-def _correlation_shifts(near_a: np.ndarray, moved_b: np.ndarray, n: int) -> list[tuple[float, float]]:
-    """The n best (dx, dy) that move points ``moved_b`` (A's frame) onto the image ``near_a``."""
-    h, w = near_a.shape
-    lo = np.floor(moved_b.min(axis=0)).astype(int)
-    q = np.rint(moved_b - lo).astype(np.int64)
-    hb, wb = int(q[:, 1].max()) + 1, int(q[:, 0].max()) + 1
-    img_b = np.zeros((hb, wb), np.float32)  # single precision: counts of a few thousand cells are exact
-    img_b[q[:, 1], q[:, 0]] = 1.0
-    shape = (scipy.fft.next_fast_len(h + hb, real=True), scipy.fft.next_fast_len(w + wb, real=True))
-    spectrum_a = scipy.fft.rfft2(near_a.astype(np.float32), shape, workers=-1)  # every core
-    corr = scipy.fft.irfft2(spectrum_a * np.conj(scipy.fft.rfft2(img_b, shape, workers=-1)), shape,
-                            workers=-1)
-    m = min(20 * n, corr.size)
-    top = np.argpartition(corr, corr.size - m, axis=None)[corr.size - m:]  # the m largest, unordered
-    out = []
-    for flat in top[np.argsort(corr.ravel()[top])[::-1]]:
-        r, c = np.unravel_index(flat, shape)
-        r = r - shape[0] if r > shape[0] - hb else r
-        c = c - shape[1] if c > shape[1] - wb else c
-        shift = (float(c - lo[0]), float(r - lo[1]))  # image b's origin lands at (c, r) of A: add to p
-        if all(abs(shift[0] - s[0]) > 3 or abs(shift[1] - s[1]) > 3 for s in out):
-            out.append(shift)
-        if len(out) == n:
-            break
-    return out
+def fast_fft_length(n: int) -> int:
+    """The smallest 2^i 3^j 5^k at least ``n``: lengths the FFT handles fastest."""
+    best = 1 << max(int(n - 1).bit_length(), 0)
+    p5 = 1
+    while p5 < best:
+        p35 = p5
+        while p35 < best:
+            m = p35 << max(int(-(-n // p35) - 1).bit_length(), 0)  # p35 * 2^i >= n, smallest
+            best = min(best, m)
+            p35 *= 3
+        p5 *= 5
+    return best
+
+
+class _Correlator:
+    """2D cross-correlation of B's moved occupied cells against ``near_a`` by FFT (numpy's, in single
+    precision: counts of a few thousand cells are exact). A's spectrum is taken once, at a size that holds
+    B turned by any angle without wrap-around: the diameter of B's occupied cells beside A."""
+
+    def __init__(self, near_a: np.ndarray, occ_b: np.ndarray):
+        diameter = int(np.ceil(np.hypot(*np.ptp(occ_b, axis=0)))) + 2 if len(occ_b) else 2
+        h, w = near_a.shape
+        self.shape = (fast_fft_length(h + diameter), fast_fft_length(w + diameter))
+        self.spectrum_a = np.fft.rfft2(near_a.astype(np.float32), self.shape)
+
+    def shifts(self, moved_b: np.ndarray, n: int) -> list[tuple[float, float]]:
+        """The n best (dx, dy) that move points ``moved_b`` (A's frame) onto A's image, 3 cells apart."""
+        shape = self.shape
+        lo = np.floor(moved_b.min(axis=0)).astype(int)
+        q = np.rint(moved_b - lo).astype(np.int64)
+        hb, wb = int(q[:, 1].max()) + 1, int(q[:, 0].max()) + 1
+        img_b = np.zeros((hb, wb), np.float32)
+        img_b[q[:, 1], q[:, 0]] = 1.0
+        corr = np.fft.irfft2(self.spectrum_a * np.conj(np.fft.rfft2(img_b, shape)), shape)
+        m = min(20 * n, corr.size)
+        top = np.argpartition(corr, corr.size - m, axis=None)[corr.size - m:]  # the m largest, unordered
+        out = []
+        for flat in top[np.argsort(corr.ravel()[top])[::-1]]:
+            r, c = np.unravel_index(flat, shape)
+            r = r - shape[0] if r > shape[0] - hb else r
+            c = c - shape[1] if c > shape[1] - wb else c
+            shift = (float(c - lo[0]), float(r - lo[1]))  # image b's origin lands at (c, r) of A: add to p
+            if all(abs(shift[0] - s[0]) > 3 or abs(shift[1] - s[1]) > 3 for s in out):
+                out.append(shift)
+            if len(out) == n:
+                break
+        return out
 
 
 def _shift(k: float, n: int) -> float:
