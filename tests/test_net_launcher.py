@@ -47,6 +47,10 @@ def test_two_robot_processes_exchange_submaps_and_find_loops(tmp_path):
     assert r1["submaps_received"]["r0"] == r0["keyframes"] and r0["submaps_received"]["r1"] == r1["keyframes"]
     assert r1["loops_in_backend"] >= 1 and r1["in_shared_frame"] and "ate_joint_rmse_m" in r1
     assert r1["net"]["bus"].get("BadSignature", 0) == 0 and r1["net"]["latency_ms"]["median"] < 1000
+    # loops and the map ran in the worker thread beside the odometry, every scan's latency kept by part
+    lat = r1["net"]["scan_latency_ms"]
+    assert r1["net"]["back_half"] == "thread" and lat["scans"] == 60
+    assert lat["total"]["median"] >= lat["odometry"]["median"] > 0
     assert json.loads((tmp_path / "out" / "summary.json").read_text())["robots"]["r0"]["frames"] == 60
 
 

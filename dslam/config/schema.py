@@ -53,6 +53,13 @@ class Pace(str, Enum):
     FAST = "fast"  # as fast as the robot can
 
 
+class BackHalfMode(str, Enum):
+    """Where a networked robot runs what follows each scan's odometry (dslam.robot.back_half)."""
+
+    INLINE = "inline"  # after the odometry, in the same thread
+    THREAD = "thread"  # in a worker thread beside the odometry: loops and the map never hold it up
+
+
 class AuthConfig(Strict):
     # a secret: written and printed as "**********", never as itself (results folders, dslam config, logs)
     key: SecretStr | None = Field(None, description="the team key (HMAC-SHA256); prefer the environment "
@@ -69,6 +76,9 @@ class NetConfig(Strict):
     base_port: int = Field(7447, ge=1024, le=65000,
                            description="dslam team: robot k listens on base_port + k")
     timeout_s: float = Field(3600.0, gt=0, description="dslam team: a robot still running then is killed")
+    back_half: BackHalfMode = BackHalfMode.THREAD
+    back_half_queue: int = Field(50, ge=1, le=10_000, description="scans the back half may fall behind "
+                                 "the odometry before the odometry waits for it")
 
 
 class PoseSource(str, Enum):

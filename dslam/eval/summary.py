@@ -89,12 +89,13 @@ def network_table(summary: dict) -> str:
     """Markdown table of a team of robot processes: exit status, submaps, loops, ATE, delivery and bus
     counts."""
     rows = ["| robot | exit | frames | keyframes | submaps received | loops in graph | ATE own [m] "
-            "| ATE joint [m] | latency median [ms] | bytes on the wire | resent | CPU share "
-            "| dropped: bad signature / duplicate / malformed |", "|" + "---|" * 13]
+            "| ATE joint [m] | latency median [ms] | scan to pose p99 [ms] | bytes on the wire | resent "
+            "| CPU share "
+            "| dropped: bad signature / duplicate / malformed |", "|" + "---|" * 14]
     for name, r in summary["robots"].items():
         code = summary.get("exit_codes", {}).get(name)
         if "error" in r:
-            rows.append(f"| {name} | {code} | {r['error']} |" + " |" * 10)
+            rows.append(f"| {name} | {code} | {r['error']} |" + " |" * 11)
             continue
         net = r.get("net", {})
         b = net.get("bus", {})
@@ -102,6 +103,7 @@ def network_table(summary: dict) -> str:
                     f"{sum(r['submaps_received'].values())} | {r['loops_in_backend']} | "
                     f"{fmt(r.get('ate_rmse_m'))} | "
                     f"{fmt(r.get('ate_joint_rmse_m'))} | {fmt(net.get('latency_ms', {}).get('median'), 1)} | "
+                    f"{fmt(((net.get('scan_latency_ms') or {}).get('pose') or {}).get('p99'), 1)} | "
                     f"{b.get('wire_bytes', 0)} | {b.get('resent', 0)} | {fmt(net.get('cpu_share'), 2)} | "
                     f"{b.get('BadSignature', 0)} / {b.get('duplicate', 0)} / {b.get('Malformed', 0)} |")
     return "\n".join(rows) + f"\n\nWall time of the team: {fmt(summary.get('wall_s'), 1)} s.\n"

@@ -34,6 +34,7 @@ from dslam.eval.summary import write_summary
 from dslam.results import Truth, read_run, write_messages, write_robot, write_run_info, write_truth
 from dslam.results.store import ROBOTS, TRUTH
 from dslam.robot import Robot
+from dslam.robot.back_half import make_back_half
 from dslam.robot.journal import Journal, KeyframeRecord, MessageRecord, read_journal, read_state
 
 log = logging.getLogger(__name__)
@@ -101,23 +102,33 @@ def run_robot(cfg: DslamConfig, name: str, out: str | Path, progress: Progress =
         wall0, cpu0 = time.monotonic() - (
             float(view.times[first]) / net.speed if first < len(view) else 0.0
         ), time.process_time()
+        half = make_back_half(net.back_half, _back_half(robot, bus, journal), net.back_half_queue,
+                              f"{name}-back-half")
         with progress.task(name, len(view) - first) as bar:
-            for i in range(first, len(view)):
-                t = float(view.times[i])
-                if net.pace is Pace.REALTIME:
-                    delay = wall0 + t / net.speed - time.monotonic()
-                    if delay > 0:
-                        time.sleep(delay)
-                bus.step(t)
-                n_kf = len(robot.keyframes)
-                robot.step(view.frame(i))
-                if len(robot.keyframes) > n_kf:
-                    journal.mark(i + 1, robot.front.odom.poses, peers_state(bus.endpoint))
-                bar.advance()
+            try:
+                for i in range(first, len(view)):
+                    t = float(view.times[i])
+                    late = 0.0  # behind the scan's due time (realtime pace), before its rendering
+                    if net.pace is Pace.REALTIME:
+                        delay = wall0 + t / net.speed - time.monotonic()
+                        if delay > 0:
+                            time.sleep(delay)
+                        late = max(-delay, 0.0)
+                    frame = view.frame(i)
+                    t0 = time.perf_counter()
+                    odometry = robot.odometry(frame)
+                    half.submit((i, t, frame, *odometry), late, time.perf_counter() - t0)
+                    bar.advance()
+            except BaseException:
+                half.close(reraise=False)  # this error is the one to report
+                raise
+            half.close()  # every scan handed over is done (or the worker's error is raised here)
         bus.linger(net.linger_s, float(view.times[-1]) if len(view) else 0.0, net.speed)
         robot.finish()
         journal.close()
-        result = robot.result(_net(bus, time.monotonic() - wall0, time.process_time() - cpu0))
+        result = robot.result({**_net(bus, time.monotonic() - wall0, time.process_time() - cpu0),
+                               "back_half": net.back_half.value, "back_half_waits": half.waits,
+                               "scan_latency_ms": half.latency.summary()})
     finally:
         bus.close()
     write_robot(out, result)
@@ -128,6 +139,20 @@ def run_robot(cfg: DslamConfig, name: str, out: str | Path, progress: Progress =
     summary = evaluate(run, cfg)
     write_summary(out / "summary.json", summary)
     return summary
+
+
+def _back_half(robot: Robot, bus: ZenohBus, journal: Journal):
+    """What follows a scan's odometry in a networked robot: peers' messages, the robot's own steps, and
+    the checkpoint's mark after each keyframe (with the odometry poses of the frames done so far)."""
+
+    def work(i: int, t: float, frame, pose, points, labels) -> None:
+        bus.step(t)
+        n_kf = len(robot.keyframes)
+        robot.after_odometry(frame, pose, points, labels)
+        if len(robot.keyframes) > n_kf:
+            journal.mark(i + 1, robot.front.odom.poses[: i + 1], peers_state(bus.endpoint))
+
+    return work
 
 
 def _net(bus, wall_s: float, cpu_s: float) -> dict:

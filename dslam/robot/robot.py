@@ -77,8 +77,17 @@ class Robot:
 
     # -- own data ------------------------------------------------------------------------------------
     def step(self, frame: Frame) -> None:
+        self.after_odometry(frame, *self.odometry(frame))
+
+    def odometry(self, frame: Frame) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """KISS-ICP on one frame: ``T_odom_lidar`` and the registered points with their labels. The first
+        half of :meth:`step`; a networked robot runs it apart from the rest (:mod:`dslam.robot.back_half`)."""
         with self.clock.stage(Stage.ODOMETRY):
-            pose, points, labels = self.front.register(frame)
+            return self.front.register(frame)
+
+    def after_odometry(self, frame: Frame, pose: np.ndarray, points: np.ndarray, labels) -> None:
+        """Everything after a frame's odometry: its keyframe (submap, back end, loops, publishing), the map.
+        Frames come in their order, each after its own :meth:`odometry`."""
         with self.clock.stage(Stage.KEYFRAMES_SUBMAPS):
             kf = self.front.select(frame, pose, points, labels)
             if kf is not None:

@@ -1,0 +1,147 @@
+"""Where a networked robot runs what follows each scan's odometry: in the caller's thread after it
+(``inline``), or in a worker thread beside it (``thread``), so that loop detection, the back end and the
+map never hold up the next scan's odometry.
+
+The odometry (KISS-ICP) stays in the thread that reads the scans; the worker takes each scan's pose and
+points from a bounded queue, in order, and runs the robot's :meth:`~dslam.robot.Robot.after_odometry` with
+the bus and the journal (every robot state but the odometry's changes in that one thread). A full queue
+holds the reader back (counted as ``waits``): the worker never falls more than ``queue`` scans behind. An
+error in the worker is raised in the reading thread at its next scan, or at :meth:`close`.
+
+Latency per scan, milliseconds, in ``robots.<r>.net.scan_latency_ms``: ``late`` (how long after the scan
+was due, at its timestamp in a realtime run, the reader got to it: what an inline back half holds it up
+by), ``odometry`` (KISS-ICP's call), ``pose`` (due to pose out: ``late`` + ``odometry``), ``queue`` (the
+scan waiting for the worker), ``back_half`` (the worker's work on it) and ``total`` (due to map and loops
+done).
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from dslam.config.schema import BackHalfMode
+
+log = logging.getLogger(__name__)
+
+MAX_SCANS_KEPT = 200_000  # latency records kept (the latest); about 6 h of a 10 Hz sensor
+
+
+@dataclass
+class ScanJob:
+    """One scan handed from the odometry to the back half: what ``work`` gets, and its times (s)."""
+
+    payload: tuple
+    late_s: float  # after its due time, when the reader got to the scan
+    odometry_s: float
+    handed_at: float  # perf_counter when the odometry handed it over
+
+
+class LatencyLog:
+    """Per-scan latency parts, seconds, the latest ``MAX_SCANS_KEPT`` of each."""
+
+    PARTS = ("late", "odometry", "pose", "queue", "back_half", "total")
+
+    def __init__(self) -> None:
+        self.parts = {k: deque(maxlen=MAX_SCANS_KEPT) for k in self.PARTS}
+        self._lock = threading.Lock()
+
+    def add(self, job: ScanJob, started: float, done: float) -> None:
+        pose = job.late_s + job.odometry_s
+        parts = (job.late_s, job.odometry_s, pose, started - job.handed_at, done - started,
+                 pose + done - job.handed_at)
+        with self._lock:
+            for k, v in zip(self.PARTS, parts):
+                self.parts[k].append(v)
+
+    def summary(self) -> dict:
+        """{part: {"median", "p99", "max"}} in milliseconds, and the number of scans."""
+        with self._lock:
+            out = {"scans": len(self.parts["total"])}
+            for k, d in self.parts.items():
+                a = np.array(d) * 1000.0
+                out[k] = ({"median": float(np.median(a)), "p99": float(np.percentile(a, 99)),
+                           "max": float(a.max())} if len(a) else None)
+            return out
+
+
+class InlineBackHalf:
+    """The back half in the caller's thread, right after each scan's odometry."""
+
+    mode = BackHalfMode.INLINE
+
+    def __init__(self, work: Callable[..., None]):
+        self.work, self.latency, self.waits = work, LatencyLog(), 0
+
+    def submit(self, payload: tuple, late_s: float, odometry_s: float) -> None:
+        started = time.perf_counter()
+        job = ScanJob(payload, late_s, odometry_s, started)
+        self.work(*payload)
+        self.latency.add(job, started, time.perf_counter())
+
+    def close(self, reraise: bool = True) -> None:
+        """Nothing is pending in the caller's thread."""
+
+
+class ThreadBackHalf:
+    """The back half in one worker thread fed by a queue of at most ``max_queue`` scans."""
+
+    mode = BackHalfMode.THREAD
+    _STOP = None
+
+    def __init__(self, work: Callable[..., None], max_queue: int, name: str = "back-half"):
+        self.work, self.latency, self.waits = work, LatencyLog(), 0
+        self._q: queue.Queue[ScanJob | None] = queue.Queue(maxsize=max_queue)
+        self._error: BaseException | None = None  # the worker's error, until the reader raised it
+        self._failed = False  # for good: what comes after an error is not worked on
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self._thread.start()
+
+    def submit(self, payload: tuple, late_s: float, odometry_s: float) -> None:
+        """Hand over one scan's ``payload`` (what ``work`` takes), with how late the reader got to it and
+        the seconds of its odometry."""
+        self._raise()
+        job = ScanJob(payload, late_s, odometry_s, time.perf_counter())
+        try:
+            self._q.put_nowait(job)
+        except queue.Full:
+            self.waits += 1
+            self._q.put(job)
+
+    def close(self, reraise: bool = True) -> None:
+        """Wait until every scan handed over is done; raise the worker's error if it had one."""
+        self._q.put(self._STOP)
+        self._thread.join()
+        if reraise:
+            self._raise()
+
+    def _raise(self) -> None:
+        if self._error is not None:
+            error, self._error = self._error, None
+            raise error
+
+    def _run(self) -> None:
+        while (job := self._q.get()) is not self._STOP:
+            if self._failed:
+                continue  # after an error: drain, so the reader is never blocked on a full queue
+            started = time.perf_counter()
+            try:
+                self.work(*job.payload)
+            except BaseException as e:  # handed to the reading thread, which reports it
+                log.error("back half failed: %s: %s", type(e).__name__, e)
+                self._error, self._failed = e, True
+                continue
+            self.latency.add(job, started, time.perf_counter())
+
+
+def make_back_half(mode: BackHalfMode, work: Callable[..., None], max_queue: int, name: str = "back-half"):
+    if mode is BackHalfMode.THREAD:
+        return ThreadBackHalf(work, max_queue, name)
+    return InlineBackHalf(work)
