@@ -1,0 +1,102 @@
+"""Per-scan odometry latency of networked robots (``dslam team``, Zenoh on loopback, frames at their
+timestamps) whose back half runs in a worker thread, against the same robots with it inline and against
+KISS-ICP alone (loops, back end and map off), side by side in one run, alternating.
+
+    python experiments/bench_latency.py [--config configs/kitti08_quick.yaml] [--speed 0.5] [--reps 2]
+
+``pose`` is a scan's latency from its due time (its timestamp, divided by ``--speed``) to its pose: how
+long the reader was behind (``late``: what an inline back half holds it up by) plus KISS-ICP's call. The
+scans are rendered in each robot's process before their odometry; their rendering is not counted. Both
+robots share this machine's cores, so each robot's odometry also competes with the other robot.
+Medians over the repetitions of each robot's p50 / p99 in milliseconds, and the ratio of ``pose`` p99 to
+KISS-ICP alone. Writes ``bench_latency.md`` and ``bench_latency.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import numpy as np  # noqa: E402
+from common import RESULTS, ROOT, command_line, fmt, publish  # noqa: E402
+
+from dslam.net.launcher import run_team  # noqa: E402
+
+CONDITIONS = {
+    "KISS-ICP alone": ["loops.enabled=false", "backend.enabled=false", "mapping.enabled=false",
+                       "comm.net.back_half=inline"],
+    "robot, back half inline": ["comm.net.back_half=inline"],
+    "robot, back half in a thread": ["comm.net.back_half=thread"],
+}
+PARTS = ("late", "odometry", "pose", "back_half", "total")
+
+
+def run_once(config: Path, speed: float, overrides: list[str], out: Path) -> dict:
+    """{robot: its net entry (scan_latency_ms, back_half_waits) and loops} of one team run."""
+    s = run_team(config, out, [f"comm.net.speed={speed}", "comm.net.pace=realtime", "eval.plot=false",
+                               *overrides])
+    bad = {r: c for r, c in s["exit_codes"].items() if c != 0}
+    if bad:
+        raise RuntimeError(f"robots failed: {bad}; see {out}/*.log")
+    return {r: {"latency": v["net"]["scan_latency_ms"], "waits": v["net"].get("back_half_waits", 0),
+                "loops": v.get("loops_in_backend", 0), "ate_joint": v.get("ate_joint_rmse_m")}
+            for r, v in s["robots"].items()}
+
+
+def measure(config: Path, speed: float, reps: int) -> dict:
+    runs: dict[str, list[dict]] = {c: [] for c in CONDITIONS}
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(reps):
+            for label, overrides in CONDITIONS.items():
+                runs[label].append(run_once(config, speed, overrides, Path(tmp) / f"{k}_{len(runs[label])}"))
+    return runs
+
+
+def _median(runs: list[dict], robot: str, part: str, stat: str) -> float | None:
+    v = [r[robot]["latency"][part][stat] for r in runs if r[robot]["latency"].get(part)]
+    return float(np.median(v)) if v else None
+
+
+def table(runs: dict, command: str, speed: float, reps: int) -> str:
+    robots = list(next(iter(runs.values()))[0])
+    alone = runs["KISS-ICP alone"]
+    rows = [f"# Per-scan odometry latency of networked robots\n\n`{command}`\n",
+            f"Frames at their timestamps / {speed:g}; {reps} runs of each condition, alternating; medians of "
+            "the runs' figures, milliseconds. `pose`: scan due to pose out (`late` + `odometry`).\n",
+            "| condition | robot | late p99 | odometry p50 | odometry p99 | pose p50 | pose p99 "
+            "| pose p99 / KISS-ICP alone | back half p50 | back half p99 | total p99 | waits | loops |",
+            "|" + "---|" * 13]
+    for label, rs in runs.items():
+        for r in robots:
+            m = {(p, s): _median(rs, r, p, s) for p in PARTS for s in ("median", "p99")}
+            base = _median(alone, r, "pose", "p99")
+            ratio = m[("pose", "p99")] / base if base and m[("pose", "p99")] is not None else None
+            cells = [fmt(m[k], 1) for k in (("late", "p99"), ("odometry", "median"), ("odometry", "p99"),
+                                            ("pose", "median"), ("pose", "p99"))]
+            cells += [fmt(ratio)] + [fmt(m[k], 1) for k in (("back_half", "median"), ("back_half", "p99"),
+                                                             ("total", "p99"))]
+            cells += [str(int(np.median([x[r][k] for x in rs]))) for k in ("waits", "loops")]
+            rows.append(f"| {label} | {r} | " + " | ".join(cells) + " |")
+    return "\n".join(rows) + "\n"
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", type=Path, default=ROOT / "configs" / "kitti08_quick.yaml")
+    ap.add_argument("--speed", type=float, default=0.5, help="data seconds per wall second")
+    ap.add_argument("--reps", type=int, default=2)
+    ap.add_argument("--out", type=Path, default=RESULTS)
+    a = ap.parse_args(argv)
+    runs = measure(a.config, a.speed, a.reps)
+    a.out.mkdir(parents=True, exist_ok=True)
+    (a.out / "bench_latency.json").write_text(json.dumps(runs, indent=1))
+    publish(a.out, "bench_latency", table(runs, command_line(), a.speed, a.reps))
+
+
+if __name__ == "__main__":
+    main()
