@@ -2,7 +2,7 @@
 timestamps) whose back half runs in a worker thread, against the same robots with it inline and against
 KISS-ICP alone (loops, back end and map off), side by side in one run, alternating.
 
-    python experiments/bench_latency.py [--config configs/kitti08_quick.yaml] [--speed 0.5] [--reps 2]
+    python experiments/bench_latency.py [--config configs/kitti08_quick.yaml] [--speed 0.33] [--reps 2]
 
 ``pose`` is a scan's latency from its due time (its timestamp, divided by ``--speed``) to its pose: how
 long the reader was behind (``late``: what an inline back half holds it up by) plus KISS-ICP's call. The
@@ -88,7 +88,9 @@ def table(runs: dict, command: str, speed: float, reps: int) -> str:
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", type=Path, default=ROOT / "configs" / "kitti08_quick.yaml")
-    ap.add_argument("--speed", type=float, default=0.5, help="data seconds per wall second")
+    ap.add_argument("--speed", type=float, default=0.33,
+                    help="data seconds per wall second (0.33: two robots and their renderers keep up on "
+                         "two cores)")
     ap.add_argument("--reps", type=int, default=2)
     ap.add_argument("--out", type=Path, default=RESULTS)
     a = ap.parse_args(argv)

@@ -43,6 +43,8 @@ EXPERIMENTS = [  # (results file, what it reproduces, command)
      ["experiments/map_memory.py"]),
     ("bench_journal.md", "what a networked robot's checkpoint journal costs a keyframe",
      ["experiments/bench_journal.py"]),
+    ("bench_latency.md", "per-scan odometry latency of networked robots: back half in a thread, inline, "
+     "KISS-ICP alone", ["experiments/bench_latency.py", "--speed", "0.33"]),
 ]
 
 

@@ -54,3 +54,17 @@ def test_phase_correlation_and_image_transform_agree():
     moved = transform_image(img, 0.0, 6.0, -4.0)
     (tx, ty), peak = phase_correlate(moved, img)
     assert np.allclose([tx, ty], [6.0, -4.0], atol=0.2) and peak > 0.5
+
+
+def test_one_batch_of_targets_gives_each_target_s_own_relative_pose():
+    rng = np.random.default_rng(7)
+    poses = [se2_to_T(*rng.uniform(-3, 3, 2), rng.uniform(-np.pi, np.pi)) for _ in range(5)]
+    targets = [RING.describe(grid_seen_from(box_scene(s % 2 + 1), T)) for s, T in enumerate(poses)]
+    query = RING.describe(grid_seen_from(SCENE, se2_to_T(1.0, -2.0, 0.4)))
+    yaws = rng.uniform(0, np.pi, len(targets))
+    batch = RING.relative_poses(query, targets, yaws)
+    assert len(batch) == len(targets) and RING.relative_poses(query, [], []) == []
+    for (xyyaw, peak), target, yaw in zip(batch, targets, yaws):
+        one, one_peak = RING.relative_pose(query, target, yaw)
+        np.testing.assert_allclose(xyyaw, one, atol=1e-9)
+        assert peak == pytest.approx(one_peak, abs=1e-6)

@@ -88,13 +88,11 @@ def best_match(recognizer, db: DescriptorDB, desc, params: LoopParams, timing: d
     t0 = time.perf_counter()
     matches = db.query(desc, params.top_k, exclude_recent)
     t1 = time.perf_counter()
-    posed = []  # (offset, match, xyyaw) of every match above the threshold
-    for m in matches:
-        if m.score < params.threshold:
-            break
-        target = db.descriptor(m.key)
-        xyyaw, _ = recognizer.relative_pose(desc, target, m.yaw)
-        posed.append((float(np.hypot(xyyaw[0], xyyaw[1])), m, xyyaw, target))
+    above = [m for m in matches if m.score >= params.threshold]  # matches come best first
+    targets = [db.descriptor(m.key) for m in above]
+    poses = recognizer.relative_poses(desc, targets, [m.yaw for m in above])  # one batch
+    posed = [(float(np.hypot(xyyaw[0], xyyaw[1])), m, xyyaw, target)  # every match above the threshold
+             for m, target, (xyyaw, _) in zip(above, targets, poses)]
     best = None
     # the nearest match whose aligned images agree: check them nearest first, stop at the first that does
     for _offset, m, xyyaw, target in sorted(posed, key=lambda p: p[0]):

@@ -113,16 +113,28 @@ class Ring:
 
         Returns ``(xyyaw, peak)``, the peak being the normalised phase-correlation maximum.
         """
-        best = None
-        rotated = rotate_image(query.image, yaw_mod_pi)
-        # rotating by a further pi about the image centre flips both axes, exactly
-        spectra = padded_fft(np.stack([rotated, rotated[::-1, ::-1]]))
-        for yaw, spectrum in zip((yaw_mod_pi, yaw_mod_pi + np.pi), spectra):
-            (tx, ty), peak = _correlate_spectra(target.image_fft, spectrum, target.image.shape)
-            if best is None or peak > best[1]:
-                best = (np.array([tx * target.cell_m, ty * target.cell_m, _wrap(yaw)]), peak)
-        return best
+        return self.relative_poses(query, [target], [yaw_mod_pi])[0]
 
+    def relative_poses(self, query: RingDescriptor, targets: list[RingDescriptor],
+                       yaws_mod_pi) -> list[tuple[np.ndarray, float]]:
+        """:meth:`relative_pose` of one query against many targets (each at its own yaw mod pi), with the
+        FFTs of all of them in one batch on every core."""
+        if not targets:
+            return []
+        rotated = np.stack([rotate_image(query.image, y) for y in yaws_mod_pi])  # (M, n, n)
+        # rotating by a further pi about the image centre flips both axes, exactly
+        spectra = padded_fft(np.concatenate([rotated, rotated[:, ::-1, ::-1]]))  # (2M, ...): yaw, yaw + pi
+        target_fft = np.stack([t.image_fft for t in targets])
+        shifts, peaks = correlate_spectra(np.concatenate([target_fft, target_fft]), spectra,
+                                          targets[0].image.shape)
+        m = len(targets)
+        out = []
+        for k, (target, yaw) in enumerate(zip(targets, yaws_mod_pi)):
+            j = k if peaks[k] >= peaks[m + k] else m + k  # the higher peak; yaw on a tie
+            tx, ty = shifts[j]
+            yaw = _wrap(yaw + (np.pi if j >= m else 0.0))
+            out.append((np.array([tx * target.cell_m, ty * target.cell_m, yaw]), float(peaks[j])))
+        return out
 
     def verify(self, query: RingDescriptor, target: RingDescriptor,
                yaw_mod_pi: float) -> tuple[np.ndarray, float]:
@@ -168,31 +180,39 @@ def transform_image(img: np.ndarray, yaw: float, tx: float, ty: float) -> np.nda
 
 
 def padded_fft(img: np.ndarray) -> np.ndarray:
-    """2D real FFT over the last two axes, zero-padded to twice the size (no wrap-around in correlation)."""
+    """2D real FFT over the last two axes, zero-padded to twice the size (no wrap-around in correlation);
+    a stack of images is transformed on every core."""
     n0, n1 = img.shape[-2:]
-    return scipy.fft.rfft2(img, (2 * n0, 2 * n1), axes=(-2, -1))
+    return scipy.fft.rfft2(img, (2 * n0, 2 * n1), axes=(-2, -1), workers=-1)
 
 
 def phase_correlate(a: np.ndarray, b: np.ndarray) -> tuple[tuple[float, float], float]:
     """Shift (x, y) in pixels that moves image ``b`` onto ``a`` (a(p) ~ b(p - s)), and the peak value."""
-    return _correlate_spectra(padded_fft(a), padded_fft(b), a.shape)
+    shifts, peaks = correlate_spectra(padded_fft(a)[None], padded_fft(b)[None], a.shape)
+    return (float(shifts[0, 0]), float(shifts[0, 1])), float(peaks[0])
 
 
-def _correlate_spectra(Fa: np.ndarray, Fb: np.ndarray,
-                       shape: tuple[int, int]) -> tuple[tuple[float, float], float]:
+def correlate_spectra(Fa: np.ndarray, Fb: np.ndarray,
+                      shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Phase correlation of stacked padded spectra (M, ...) of images of ``shape``: shifts (M, 2) (x, y)
+    in pixels, refined to sub-pixel by a parabola along each axis, and peaks (M,)."""
     pad = (2 * shape[0], 2 * shape[1])
     cross = Fa * np.conj(Fb)
     cross /= np.maximum(np.abs(cross), 1e-9)
-    r = scipy.fft.irfft2(cross, pad)
-    iy, ix = np.unravel_index(int(np.argmax(r)), r.shape)
-    peak = float(r[iy, ix])
+    r = scipy.fft.irfft2(cross, pad, axes=(-2, -1), workers=-1)  # (M, 2 n0, 2 n1)
+    m = len(r)
+    flat = r.reshape(m, -1).argmax(axis=1)
+    iy, ix = np.unravel_index(flat, pad)
+    rows = np.arange(m)
+    peaks = r[rows, iy, ix]
 
-    def sub(arr, i, n):  # parabolic sub-pixel refinement along one axis
-        cm, c0, cp = arr[(i - 1) % n], arr[i], arr[(i + 1) % n]
+    def sub(cm, c0, cp, i):  # parabolic sub-pixel refinement along one axis
         d = cm - 2 * c0 + cp
-        return i + (0.5 * (cm - cp) / d if abs(d) > 1e-12 else 0.0)
+        safe = np.where(np.abs(d) > 1e-12, d, 1.0)
+        return i + np.where(np.abs(d) > 1e-12, 0.5 * (cm - cp) / safe, 0.0)
 
-    fy, fx = sub(r[:, ix], iy, pad[0]), sub(r[iy, :], ix, pad[1])
-    fy = fy - pad[0] if fy > pad[0] / 2 else fy
-    fx = fx - pad[1] if fx > pad[1] / 2 else fx
-    return (float(fx), float(fy)), peak
+    fy = sub(r[rows, (iy - 1) % pad[0], ix], peaks, r[rows, (iy + 1) % pad[0], ix], iy)
+    fx = sub(r[rows, iy, (ix - 1) % pad[1]], peaks, r[rows, iy, (ix + 1) % pad[1]], ix)
+    fy = np.where(fy > pad[0] / 2, fy - pad[0], fy)
+    fx = np.where(fx > pad[1] / 2, fx - pad[1], fx)
+    return np.stack([fx, fy], axis=1).astype(float), peaks.astype(float)

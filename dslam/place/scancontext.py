@@ -82,6 +82,9 @@ class ScanContext:
     def relative_pose(self, query, target, yaw: float) -> tuple[np.ndarray, float]:
         return np.array([0.0, 0.0, float(yaw)]), 1.0
 
+    def relative_poses(self, query, targets, yaws) -> list[tuple[np.ndarray, float]]:
+        return [self.relative_pose(query, t, y) for t, y in zip(targets, yaws)]
+
     def aligned_score(self, query, target, xyyaw) -> float:
         """No geometric verification: every pose passes."""
         return 1.0
