@@ -2,12 +2,16 @@
 timestamps) whose back half runs in a worker thread, against the same robots with it inline and against
 KISS-ICP alone (loops, back end and map off), side by side in one run, alternating.
 
-    python experiments/bench_latency.py [--config configs/kitti08_quick.yaml] [--speed 0.33] [--reps 2]
+    dslam sim export configs/kitti08_quick.yaml --out DATA --frames 0:1900   # the scans, once
+    python experiments/bench_latency.py --data DATA [--config configs/kitti08_quick.yaml] [--speed 0.33]
+                                        [--reps 2]
 
 ``pose`` is a scan's latency from its due time (its timestamp, divided by ``--speed``) to its pose: how
-long the reader was behind (``late``: what an inline back half holds it up by) plus KISS-ICP's call. The
-scans are rendered in each robot's process before their odometry; their rendering is not counted. Both
-robots share this machine's cores, so each robot's odometry also competes with the other robot.
+long the reader was behind (``late``: what an inline back half holds it up by) plus KISS-ICP's call.
+With ``--data`` (a KITTI folder: the simulated scans exported once) the robots read their scans as from a
+sensor driver; without it each renders them in its own process before their odometry, which costs about
+as much as the odometry and makes every condition late. Both robots share this machine's cores, so each
+robot's odometry also competes with the other robot.
 Medians over the repetitions of each robot's p50 / p99 in milliseconds, and the ratio of ``pose`` p99 to
 KISS-ICP alone. Writes ``bench_latency.md`` and ``bench_latency.json``.
 """
@@ -36,10 +40,11 @@ CONDITIONS = {
 PARTS = ("late", "odometry", "pose", "back_half", "total")
 
 
-def run_once(config: Path, speed: float, overrides: list[str], out: Path) -> dict:
+def run_once(config: Path, speed: float, overrides: list[str], out: Path, data: Path | None = None) -> dict:
     """{robot: its net entry (scan_latency_ms, back_half_waits) and loops} of one team run."""
+    source = [] if data is None else ["dataset.kind=kitti", f"dataset.kitti.root={Path(data).resolve()}"]
     s = run_team(config, out, [f"comm.net.speed={speed}", "comm.net.pace=realtime", "eval.plot=false",
-                               *overrides])
+                               *source, *overrides])
     bad = {r: c for r, c in s["exit_codes"].items() if c != 0}
     if bad:
         raise RuntimeError(f"robots failed: {bad}; see {out}/*.log")
@@ -48,12 +53,12 @@ def run_once(config: Path, speed: float, overrides: list[str], out: Path) -> dic
             for r, v in s["robots"].items()}
 
 
-def measure(config: Path, speed: float, reps: int) -> dict:
+def measure(config: Path, speed: float, reps: int, data: Path | None = None) -> dict:
     runs: dict[str, list[dict]] = {c: [] for c in CONDITIONS}
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(reps):
-            for label, overrides in CONDITIONS.items():
-                runs[label].append(run_once(config, speed, overrides, Path(tmp) / f"{k}_{len(runs[label])}"))
+            for j, (label, overrides) in enumerate(CONDITIONS.items()):
+                runs[label].append(run_once(config, speed, overrides, Path(tmp) / f"{k}_{j}", data))
     return runs
 
 
@@ -92,9 +97,11 @@ def main(argv=None) -> None:
                     help="data seconds per wall second (0.33: two robots and their renderers keep up on "
                          "two cores)")
     ap.add_argument("--reps", type=int, default=2)
+    ap.add_argument("--data", type=Path, help="a KITTI folder of the scans (dslam sim export), read as from "
+                                             "a driver; default: each robot renders its own")
     ap.add_argument("--out", type=Path, default=RESULTS)
     a = ap.parse_args(argv)
-    runs = measure(a.config, a.speed, a.reps)
+    runs = measure(a.config, a.speed, a.reps, a.data)
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "bench_latency.json").write_text(json.dumps(runs, indent=1))
     publish(a.out, "bench_latency", table(runs, command_line(), a.speed, a.reps))
