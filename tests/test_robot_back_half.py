@@ -1,5 +1,6 @@
 """The back half of a networked robot: in order, beside the odometry, bounded, errors never lost."""
 
+import os
 import threading
 
 import pytest
@@ -105,3 +106,15 @@ def test_stages_entered_in_two_threads_nest_in_their_own_thread():
     # "loops" was open all the while "odometry" ran: it keeps that time (one shared stack would have
     # taken odometry's time off it as if nested)
     assert clock.seconds["odometry"] >= 0.2 and clock.seconds["loops"] >= clock.seconds["odometry"]
+
+
+@pytest.mark.skipif(not hasattr(os, "setpriority"), reason="thread priorities: Linux")
+def test_the_worker_runs_nicer_than_the_reader():
+    niceness = []
+    mine = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+    half = ThreadBackHalf(lambda: niceness.append(os.getpriority(os.PRIO_PROCESS, threading.get_native_id())),
+                          max_queue=2, nice=5)
+    half.submit((), 0.0, 0.0)
+    half.close()
+    assert niceness == [min(mine + 5, 19)]
+    assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) == mine  # the reader's stays

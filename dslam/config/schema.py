@@ -79,6 +79,8 @@ class NetConfig(Strict):
     back_half: BackHalfMode = BackHalfMode.THREAD
     back_half_queue: int = Field(50, ge=1, le=10_000, description="scans the back half may fall behind "
                                  "the odometry before the odometry waits for it")
+    back_half_nice: int = Field(10, ge=0, le=19, description="the back half's thread runs this much nicer "
+                                "than the odometry (Linux), so the odometry goes first on a busy core")
 
 
 class PoseSource(str, Enum):

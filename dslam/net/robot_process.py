@@ -103,7 +103,7 @@ def run_robot(cfg: DslamConfig, name: str, out: str | Path, progress: Progress =
             float(view.times[first]) / net.speed if first < len(view) else 0.0
         ), time.process_time()
         half = make_back_half(net.back_half, _back_half(robot, bus, journal), net.back_half_queue,
-                              f"{name}-back-half")
+                              f"{name}-back-half", net.back_half_nice)
         with progress.task(name, len(view) - first) as bar:
             try:
                 for i in range(first, len(view)):

@@ -6,7 +6,9 @@ The odometry (KISS-ICP) stays in the thread that reads the scans; the worker tak
 points from a bounded queue, in order, and runs the robot's :meth:`~dslam.robot.Robot.after_odometry` with
 the bus and the journal (every robot state but the odometry's changes in that one thread). A full queue
 holds the reader back (counted as ``waits``): the worker never falls more than ``queue`` scans behind. An
-error in the worker is raised in the reading thread at its next scan, or at :meth:`close`.
+error in the worker is raised in the reading thread at its next scan, or at :meth:`close`. The worker runs
+at a lower scheduling priority (``nice``, Linux: a thread's own niceness) so that where the two compete for
+a core the odometry goes first and the worker catches up in the time between scans.
 
 Latency per scan, milliseconds, in ``robots.<r>.net.scan_latency_ms``: ``late`` (how long after the scan
 was due, at its timestamp in a realtime run, the reader got to it: what an inline back half holds it up
@@ -18,6 +20,7 @@ done).
 from __future__ import annotations
 
 import logging
+import os
 import queue
 import threading
 import time
@@ -96,8 +99,8 @@ class ThreadBackHalf:
     mode = BackHalfMode.THREAD
     _STOP = None
 
-    def __init__(self, work: Callable[..., None], max_queue: int, name: str = "back-half"):
-        self.work, self.latency, self.waits = work, LatencyLog(), 0
+    def __init__(self, work: Callable[..., None], max_queue: int, name: str = "back-half", nice: int = 0):
+        self.work, self.latency, self.waits, self.nice = work, LatencyLog(), 0, nice
         self._q: queue.Queue[ScanJob | None] = queue.Queue(maxsize=max_queue)
         self._error: BaseException | None = None  # the worker's error, until the reader raised it
         self._failed = False  # for good: what comes after an error is not worked on
@@ -128,6 +131,8 @@ class ThreadBackHalf:
             raise error
 
     def _run(self) -> None:
+        if self.nice:
+            _lower_priority(self.nice)
         while (job := self._q.get()) is not self._STOP:
             if self._failed:
                 continue  # after an error: drain, so the reader is never blocked on a full queue
@@ -141,7 +146,18 @@ class ThreadBackHalf:
             self.latency.add(job, started, time.perf_counter())
 
 
-def make_back_half(mode: BackHalfMode, work: Callable[..., None], max_queue: int, name: str = "back-half"):
+def _lower_priority(nice: int) -> None:
+    """This thread's niceness raised by ``nice`` (on Linux ``setpriority`` of a thread id is the thread's
+    alone; raising it needs no privilege). Elsewhere it stays, with a warning."""
+    try:
+        tid = threading.get_native_id()
+        os.setpriority(os.PRIO_PROCESS, tid, min(os.getpriority(os.PRIO_PROCESS, tid) + nice, 19))
+    except (AttributeError, OSError) as e:
+        log.warning("back half: priority not lowered (%s)", e)
+
+
+def make_back_half(mode: BackHalfMode, work: Callable[..., None], max_queue: int, name: str = "back-half",
+                   nice: int = 0):
     if mode is BackHalfMode.THREAD:
-        return ThreadBackHalf(work, max_queue, name)
+        return ThreadBackHalf(work, max_queue, name, nice)
     return InlineBackHalf(work)
