@@ -35,7 +35,9 @@ CONDITIONS = {
     "KISS-ICP alone": ["loops.enabled=false", "backend.enabled=false", "mapping.enabled=false",
                        "comm.net.back_half=inline"],
     "robot, back half inline": ["comm.net.back_half=inline"],
-    "robot, back half in a thread": ["comm.net.back_half=thread"],
+    "robot, back half in a thread": ["comm.net.back_half=thread"],  # niced (comm.net.back_half_nice)
+    "robot, back half in a thread at the odometry's priority": ["comm.net.back_half=thread",
+                                                                "comm.net.back_half_nice=0"],
 }
 PARTS = ("late", "odometry", "pose", "back_half", "total")
 
