@@ -10,8 +10,9 @@ KISS-ICP alone (loops, back end and map off), side by side in one run, alternati
 long the reader was behind (``late``: what an inline back half holds it up by) plus KISS-ICP's call.
 With ``--data`` (a KITTI folder: the simulated scans exported once) the robots read their scans as from a
 sensor driver; without it each renders them in its own process before their odometry, which costs about
-as much as the odometry and makes every condition late. Both robots share this machine's cores, so each
-robot's odometry also competes with the other robot.
+as much as the odometry and makes every condition late. Each robot runs on a core of its own
+(``comm.net.pin_cpus``), as on a robot with a computer of its own: two robots unpinned on two cores ran
+KISS-ICP's thread pools against each other, and KISS-ICP alone fell seconds behind its scans.
 Medians over the repetitions of each robot's p50 / p99 in milliseconds, and the ratio of ``pose`` p99 to
 KISS-ICP alone. Writes ``bench_latency.md`` and ``bench_latency.json``.
 """
@@ -46,7 +47,7 @@ def run_once(config: Path, speed: float, overrides: list[str], out: Path, data: 
     """{robot: its net entry (scan_latency_ms, back_half_waits) and loops} of one team run."""
     source = [] if data is None else ["dataset.kind=kitti", f"dataset.kitti.root={Path(data).resolve()}"]
     s = run_team(config, out, [f"comm.net.speed={speed}", "comm.net.pace=realtime", "eval.plot=false",
-                               *source, *overrides])
+                               "comm.net.pin_cpus=true", *source, *overrides])
     bad = {r: c for r, c in s["exit_codes"].items() if c != 0}
     if bad:
         raise RuntimeError(f"robots failed: {bad}; see {out}/*.log")

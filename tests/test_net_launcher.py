@@ -1,6 +1,7 @@
 """Robots as separate processes over Zenoh on loopback (each test starts real processes)."""
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -177,3 +178,16 @@ def test_a_team_on_one_machine_makes_a_key_when_none_is_set(caplog):
     named: list[str] = []
     env = team_environment(AuthConfig(key_env=""), {}, named)
     assert named == ["comm.auth.key_env=DSLAM_TEAM_KEY"] and len(env["DSLAM_TEAM_KEY"]) == 32
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="CPU affinity: Linux")
+def test_a_pinned_robot_process_runs_on_its_own_core():
+    import subprocess
+    import sys
+
+    from dslam.net.launcher import _pinned
+
+    cpus = sorted(os.sched_getaffinity(0))
+    out = subprocess.run([sys.executable, "-c", "import os; print(sorted(os.sched_getaffinity(0)))"],
+                         preexec_fn=_pinned(1), capture_output=True, text=True, check=True).stdout
+    assert json.loads(out) == [cpus[1 % len(cpus)]]

@@ -76,6 +76,8 @@ class NetConfig(Strict):
     base_port: int = Field(7447, ge=1024, le=65000,
                            description="dslam team: robot k listens on base_port + k")
     timeout_s: float = Field(3600.0, gt=0, description="dslam team: a robot still running then is killed")
+    pin_cpus: bool = Field(False, description="dslam team (Linux): robot k runs on core k modulo the "
+                           "cores, as if each robot had a computer of its own")
     back_half: BackHalfMode = BackHalfMode.THREAD
     back_half_queue: int = Field(50, ge=1, le=10_000, description="scans the back half may fall behind "
                                  "the odometry before the odometry waits for it")

@@ -40,6 +40,13 @@ def robot_command(config: Path, name: str, out: Path, overrides: list[str], k: i
     return args
 
 
+def _pinned(k: int):
+    """For the k-th robot's process, before it starts: run on one core of this machine's, k modulo their
+    number (Linux), as if each robot had a computer of its own."""
+    cpus = sorted(os.sched_getaffinity(0))
+    return lambda: os.sched_setaffinity(0, {cpus[k % len(cpus)]})
+
+
 def team_environment(auth, env: dict, overrides: list[str]) -> dict:
     """The robot processes' environment: ``env``, with a team key made for this team when neither the
     config (``comm.auth``) nor the environment holds one. On one machine the robots are the launcher's
@@ -64,7 +71,8 @@ def run_team(config: Path, out: Path, overrides: list[str] | None = None) -> dic
     for k, r in enumerate(cfg.robots):
         log_file = open(out / f"{r.name}.log", "w")
         cmd = robot_command(config, r.name, out / r.name, overrides, k, cfg.comm.net.base_port)
-        procs[r.name] = (subprocess.Popen(cmd, stdout=log_file, stderr=subprocess.STDOUT, env=env), log_file)
+        procs[r.name] = (subprocess.Popen(cmd, stdout=log_file, stderr=subprocess.STDOUT, env=env,
+                                          preexec_fn=_pinned(k) if cfg.comm.net.pin_cpus else None), log_file)
     t0 = time.monotonic()
     codes = {}
     for name, (p, f) in procs.items():
