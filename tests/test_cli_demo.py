@@ -40,3 +40,17 @@ def test_missing_or_tiny_data_is_a_clear_error(tmp_path):
     kf.write_poses(poses, straight_trajectory(10))
     with pytest.raises(ConfigError, match="only 10 frames"):
         demo_config(poses)
+
+
+def test_dslam_demo_runs_end_to_end_on_a_folder_it_is_given(tmp_path):
+    """The command itself (make demo calls it), on a tiny KITTI folder: a results folder with its summary."""
+    from typer.testing import CliRunner
+
+    from dslam.cli.main import app
+
+    write_sequence(tmp_path / "seq", n=60, points=400)
+    out = tmp_path / "out"
+    r = CliRunner().invoke(app, ["demo", "--data", str(tmp_path / "seq"), "--out", str(out),
+                                 "--set", "eval.plot=false", "--set", "mapping.enabled=false"])
+    assert r.exit_code == 0, r.output
+    assert (out / "summary.json").exists() and (out / "config.yaml").exists()

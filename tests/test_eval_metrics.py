@@ -44,3 +44,12 @@ def test_straight_line_falls_back_to_first_pose_alignment(caplog):
     T = se2_to_T(3.0, 1.0, 0.2)
     assert np.allclose(align_se3(T[None] @ gt, gt) @ T, np.eye(4), atol=1e-9)
     assert "degenerate" in caplog.text
+
+
+def test_rpe_with_no_pair_of_a_segment_s_length_is_nan_not_an_error():
+    from dslam.eval.metrics import relative_errors
+    from tests.helpers import straight_trajectory
+
+    gt = straight_trajectory(60, 0.05)  # 3 m of path: no pair 3.2 m apart
+    t, r = relative_errors(gt, gt, [3.2])
+    assert np.isnan(t) and np.isnan(r)

@@ -135,7 +135,7 @@ def demo(
     except DslamError as e:
         _fail(e)
     console.print(f"config: [bold]{config}[/] {' '.join(overrides)}")
-    run(config, out, overrides + list(set_ or []), False)
+    run(config, out, overrides + list(set_ or []), verbose=False, rerun=None)
 
 
 @app.command("config")

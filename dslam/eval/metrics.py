@@ -12,7 +12,7 @@ import logging
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-from evo.core import metrics
+from evo.core import filters, metrics
 from evo.core.geometry import GeometryException
 from evo.core.metrics import PoseRelation, Unit
 from evo.core.trajectory import PoseTrajectory3D
@@ -80,7 +80,7 @@ def relative_errors(est: np.ndarray, gt: np.ndarray, lengths: list[float]) -> tu
                               all_pairs=True, pairs_from_reference=True)
             try:
                 rpe.process_data((to_evo(gt, times), to_evo(est, times)))
-            except metrics.MetricsException as e:  # no pair of that length
+            except (metrics.MetricsException, filters.FilterException) as e:  # no pair of that length
                 log.debug("no RPE pairs for %.0f m: %s", L, e)
                 continue
             sink.append(np.asarray(rpe.error) / L)
