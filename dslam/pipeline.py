@@ -13,6 +13,8 @@ import shutil
 import time
 from pathlib import Path
 
+import scipy.fft
+
 from dslam import __version__
 from dslam.config import DslamConfig, write_config
 from dslam.core.progress import NullProgress, Progress
@@ -74,7 +76,8 @@ class Pipeline:
     def _team(self) -> None:
         self.team = Team(self.cfg, self.views, observer=self.observer)
         t0 = time.perf_counter()
-        self.team.run(self.progress)
+        with scipy.fft.set_workers(-1):  # the robots run one after another: their FFTs may use every core
+            self.team.run(self.progress)
         self.summary["timing"]["team_s"] = time.perf_counter() - t0
 
     # 4. the results folder: robots' results, ground truth, the bus log, trajectories and maps

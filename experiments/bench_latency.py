@@ -1,13 +1,15 @@
 """Per-scan odometry latency of networked robots (``dslam team``, Zenoh on loopback, frames at their
 timestamps) whose back half runs in a worker thread, against the same robots with it inline and against
-KISS-ICP alone (loops, back end and map off), side by side in one run, alternating.
+KISS-ICP alone (loops, back end and map off; it still picks keyframes, builds their submaps and publishes
+them, inline), side by side in one run, alternating.
 
     dslam sim export configs/kitti08_quick.yaml --out DATA --frames 0:1900   # the scans, once
     python experiments/bench_latency.py --data DATA [--config configs/kitti08_quick.yaml] [--speed 0.33]
                                         [--reps 2]
 
 ``pose`` is a scan's latency from its due time (its timestamp, divided by ``--speed``) to its pose: how
-long the reader was behind (``late``: what an inline back half holds it up by) plus KISS-ICP's call.
+long the reader was behind (``late``: what an inline back half holds it up by), plus reading the scan
+(``read``) and KISS-ICP's call.
 With ``--data`` (a KITTI folder: the simulated scans exported once) the robots read their scans as from a
 sensor driver; without it each renders them in its own process before their odometry, which costs about
 as much as the odometry and makes every condition late. Each robot runs on a core of its own
@@ -40,7 +42,7 @@ CONDITIONS = {
     "robot, back half in a thread at the odometry's priority": ["comm.net.back_half=thread",
                                                                 "comm.net.back_half_nice=0"],
 }
-PARTS = ("late", "odometry", "pose", "back_half", "total")
+PARTS = ("late", "read", "odometry", "pose", "queue", "back_half", "total")
 
 
 def run_once(config: Path, speed: float, overrides: list[str], out: Path, data: Path | None = None) -> dict:
@@ -52,6 +54,7 @@ def run_once(config: Path, speed: float, overrides: list[str], out: Path, data: 
     if bad:
         raise RuntimeError(f"robots failed: {bad}; see {out}/*.log")
     return {r: {"latency": v["net"]["scan_latency_ms"], "waits": v["net"].get("back_half_waits", 0),
+                "mode": v["net"].get("back_half"),
                 "loops": v.get("loops_in_backend", 0), "ate_joint": v.get("ate_joint_rmse_m")}
             for r, v in s["robots"].items()}
 
@@ -75,19 +78,20 @@ def table(runs: dict, command: str, speed: float, reps: int) -> str:
     alone = runs["KISS-ICP alone"]
     rows = [f"# Per-scan odometry latency of networked robots\n\n`{command}`\n",
             f"Frames at their timestamps / {speed:g}; {reps} runs of each condition, alternating; medians of "
-            "the runs' figures, milliseconds. `pose`: scan due to pose out (`late` + `odometry`).\n",
-            "| condition | robot | late p99 | odometry p50 | odometry p99 | pose p50 | pose p99 "
-            "| pose p99 / KISS-ICP alone | back half p50 | back half p99 | total p99 | waits | loops |",
-            "|" + "---|" * 13]
+            "the runs' figures, milliseconds. `pose`: scan due to pose out (`late` + `read` + `odometry`).\n",
+            "| condition | robot | late p99 | read p50 | odometry p50 | odometry p99 | pose p50 | pose p99 "
+            "| pose p99 / KISS-ICP alone | queue p99 | back half p50 | back half p99 | total p99 | waits "
+            "| loops |",
+            "|" + "---|" * 15]
     for label, rs in runs.items():
         for r in robots:
             m = {(p, s): _median(rs, r, p, s) for p in PARTS for s in ("median", "p99")}
             base = _median(alone, r, "pose", "p99")
             ratio = m[("pose", "p99")] / base if base and m[("pose", "p99")] is not None else None
-            cells = [fmt(m[k], 1) for k in (("late", "p99"), ("odometry", "median"), ("odometry", "p99"),
-                                            ("pose", "median"), ("pose", "p99"))]
-            cells += [fmt(ratio)] + [fmt(m[k], 1) for k in (("back_half", "median"), ("back_half", "p99"),
-                                                             ("total", "p99"))]
+            cells = [fmt(m[k], 1) for k in (("late", "p99"), ("read", "median"), ("odometry", "median"),
+                                            ("odometry", "p99"), ("pose", "median"), ("pose", "p99"))]
+            cells += [fmt(ratio)] + [fmt(m[k], 1) for k in (("queue", "p99"), ("back_half", "median"),
+                                                             ("back_half", "p99"), ("total", "p99"))]
             cells += [str(int(np.median([x[r][k] for x in rs]))) for k in ("waits", "loops")]
             rows.append(f"| {label} | {r} | " + " | ".join(cells) + " |")
     return "\n".join(rows) + "\n"

@@ -1,4 +1,4 @@
-"""The latency benchmark runs its three conditions on a tiny networked team (real processes, loopback)."""
+"""The latency benchmark runs its conditions on a tiny networked team (real processes, loopback)."""
 
 import sys
 from pathlib import Path
@@ -32,6 +32,8 @@ def test_bench_latency_on_a_tiny_team(tmp_path, monkeypatch):
     for label, (run,) in runs.items():
         assert set(run) == {"r0", "r1"}
         assert all(r["latency"]["scans"] == 30 for r in run.values()), label
-    assert runs["KISS-ICP alone"]["r0"]["loops"] == 0  # loops off: KISS-ICP and keyframes only
+        assert {r["mode"] for r in run.values()} == {"thread" if "thread" in label else "inline"}, label
+        assert all(set(bench_latency.PARTS) <= set(r["latency"]) for r in run.values()), label
+    assert runs["KISS-ICP alone"][0]["r0"]["loops"] == 0  # loops off: KISS-ICP and keyframes only
     text = bench_latency.table(runs, "test", 4.0, 1)
     assert "| robot, back half in a thread | r1 |" in text and "KISS-ICP alone" in text

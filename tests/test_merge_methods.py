@@ -56,3 +56,12 @@ def test_unknown_methods_are_config_errors():
     for bad in ("smm+ants", "fast", "smm+aco+pso"):
         with pytest.raises(ConfigError, match="unknown merge method"):
             parse_method(bad)
+
+
+def test_smm_shifts_of_equal_counts_are_ordered_by_lag_not_by_fft_noise():
+    from dslam.merge.smm import _Correlator
+
+    near_a = np.zeros((30, 70), bool)
+    near_a[10, 5:55] = True  # a wall: a single cell of B lands on it at 50 shifts, one cell each
+    shifts = _Correlator(near_a, np.zeros((1, 2))).shifts(np.zeros((1, 2)), 3)
+    assert shifts == [(5.0, 10.0), (9.0, 10.0), (13.0, 10.0)]  # the lowest lags, 3 cells apart

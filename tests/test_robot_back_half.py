@@ -19,7 +19,7 @@ def test_the_worker_runs_every_scan_in_order_in_one_other_thread():
 
     half = ThreadBackHalf(work, max_queue=4)
     for i in range(100):
-        half.submit((i,), 0.0, 0.0)
+        half.submit((i,), 0.0, 0.0, 0.0)
     half.close()
     assert seen == list(range(100))
     assert threads and threading.get_ident() not in threads and len(threads) == 1
@@ -33,14 +33,14 @@ def test_the_odometry_is_not_held_up_until_the_queue_is_full():
         gate.wait()  # a slow loop query
 
     half = ThreadBackHalf(work, max_queue=3)
-    half.submit((0,), 0.0, 0.0)
+    half.submit((0,), 0.0, 0.0, 0.0)
     started.wait(5)
     for i in range(1, 4):  # the worker is busy: three more scans go into the queue at once
-        half.submit((i,), 0.0, 0.0)
+        half.submit((i,), 0.0, 0.0, 0.0)
     assert half.waits == 0
 
     def one_more():
-        half.submit((4,), 0.0, 0.0)
+        half.submit((4,), 0.0, 0.0, 0.0)
         blocked.set()
 
     reader = threading.Thread(target=one_more)
@@ -53,28 +53,61 @@ def test_the_odometry_is_not_held_up_until_the_queue_is_full():
 
 
 def test_a_worker_error_reaches_the_reader_and_later_scans_are_not_worked_on():
-    done = []
+    done, gate = [], threading.Event()
 
     def work(i):
+        gate.wait(5)  # every scan is queued before the worker gets to the bad one
         if i == 3:
             raise ValueError("bad submap")
         done.append(i)
 
     half = ThreadBackHalf(work, max_queue=100)
     for i in range(10):
-        half.submit((i,), 0.0, 0.0)
+        half.submit((i,), 0.0, 0.0, 0.0)
+    gate.set()
     with pytest.raises(ValueError, match="bad submap"):
         half.close()
     assert done == [0, 1, 2]
 
 
+def test_a_worker_error_stops_the_reader_at_its_next_scan_even_on_a_full_queue():
+    def work(i):
+        raise ValueError(f"bad submap {i}")
+
+    half = ThreadBackHalf(work, max_queue=2)
+    with pytest.raises(ValueError, match="bad submap 0"):
+        for i in range(1000):  # the reader never hangs on the full queue of a failed worker
+            half.submit((i,), 0.0, 0.0, 0.0)
+    half.close()  # the error was reported once
+
+
+def test_a_reader_that_failed_drops_the_scans_still_queued():
+    done, gate, started = [], threading.Event(), threading.Event()
+
+    def work(i):
+        started.set()
+        gate.wait(5)
+        done.append(i)
+
+    half = ThreadBackHalf(work, max_queue=10)
+    for i in range(5):
+        half.submit((i,), 0.0, 0.0, 0.0)
+    started.wait(5)
+    closer = threading.Thread(target=half.close, kwargs={"reraise": False})
+    closer.start()
+    gate.set()
+    closer.join(5)
+    assert not closer.is_alive() and done == [0]  # the one under way finishes; the rest are dropped
+
+
 def test_latency_parts_add_up_per_scan():
     half = InlineBackHalf(lambda i: None)
     for i in range(20):
-        half.submit((i,), late_s=0.005, odometry_s=0.01)
+        half.submit((i,), late_s=0.005, read_s=0.002, odometry_s=0.01)
     s = half.latency.summary()
     assert s["scans"] == 20 and s["odometry"]["median"] == pytest.approx(10.0)
-    assert s["late"]["median"] == pytest.approx(5.0) and s["pose"]["median"] == pytest.approx(15.0)
+    assert s["late"]["median"] == pytest.approx(5.0) and s["read"]["median"] == pytest.approx(2.0)
+    assert s["pose"]["median"] == pytest.approx(17.0)
     parts = [half.latency.parts[k] for k in ("pose", "queue", "back_half", "total")]
     for pose, queued, work, total in zip(*parts):
         assert total == pytest.approx(pose + queued + work)
@@ -114,7 +147,7 @@ def test_the_worker_runs_nicer_than_the_reader():
     mine = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
     half = ThreadBackHalf(lambda: niceness.append(os.getpriority(os.PRIO_PROCESS, threading.get_native_id())),
                           max_queue=2, nice=5)
-    half.submit((), 0.0, 0.0)
+    half.submit((), 0.0, 0.0, 0.0)
     half.close()
     assert niceness == [min(mine + 5, 19)]
     assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) == mine  # the reader's stays

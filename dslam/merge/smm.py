@@ -142,7 +142,8 @@ def fast_fft_length(n: int) -> int:
 
 class _Correlator:
     """2D cross-correlation of B's moved occupied cells against ``near_a`` by FFT (numpy's, in single
-    precision: counts of a few thousand cells are exact). A's spectrum is taken once, at a size that holds
+    precision, rounded to whole counts of cells; equal counts are ordered by their lag, so the noise of
+    one FFT library against another never picks among them). A's spectrum is taken once, at a size that holds
     B turned by any angle without wrap-around: the diameter of B's occupied cells beside A."""
 
     def __init__(self, near_a: np.ndarray, occ_b: np.ndarray):
@@ -160,14 +161,16 @@ class _Correlator:
         img_b = np.zeros((hb, wb), np.float32)
         img_b[q[:, 1], q[:, 0]] = 1.0
         corr = np.fft.irfft2(self.spectrum_a * np.conj(np.fft.rfft2(img_b, shape)), shape)
-        m = min(20 * n, corr.size)
-        top = np.argpartition(corr, corr.size - m, axis=None)[corr.size - m:]  # the m largest, unordered
+        counts = np.rint(corr).astype(np.int64).ravel()  # cells of B on A: whole numbers, FFT noise off
+        m = min(20 * n, counts.size)
+        kth = np.partition(counts, counts.size - m)[counts.size - m]  # the m-th largest count
+        top = np.flatnonzero(counts >= kth)  # ties at it all kept, ordered below: no FFT noise decides
+        r, c = np.unravel_index(top, shape)
+        r = np.where(r > shape[0] - hb, r - shape[0], r)
+        c = np.where(c > shape[1] - wb, c - shape[1], c)
         out = []
-        for flat in top[np.argsort(corr.ravel()[top])[::-1]]:
-            r, c = np.unravel_index(flat, shape)
-            r = r - shape[0] if r > shape[0] - hb else r
-            c = c - shape[1] if c > shape[1] - wb else c
-            shift = (float(c - lo[0]), float(r - lo[1]))  # image b's origin lands at (c, r) of A: add to p
+        for k in np.lexsort((c, r, -counts[top]))[:m]:  # most cells first, then the lowest row, column lag
+            shift = (float(c[k] - lo[0]), float(r[k] - lo[1]))  # image b's origin lands at (c, r) of A
             if all(abs(shift[0] - s[0]) > 3 or abs(shift[1] - s[1]) > 3 for s in out):
                 out.append(shift)
             if len(out) == n:

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 from dslam.config import load_config
-from dslam.core.errors import DataError
+from dslam.core.errors import ConfigError, DataError
 from dslam.eval.evaluate import evaluate
 from dslam.eval.summary import network_table, robots_table, write_summary
 from dslam.results import read_run
@@ -42,7 +42,11 @@ def robot_command(config: Path, name: str, out: Path, overrides: list[str], k: i
 
 def _pinned(k: int):
     """For the k-th robot's process, before it starts: run on one core of this machine's, k modulo their
-    number (Linux), as if each robot had a computer of its own."""
+    number (Linux), as if each robot had a computer of its own. Set in the child before it runs anything
+    (``preexec_fn``), so every thread it starts inherits the core; the launcher starts no threads of its
+    own before, which ``preexec_fn`` needs."""
+    if not hasattr(os, "sched_setaffinity"):
+        raise ConfigError("comm.net.pin_cpus needs Linux (os.sched_setaffinity)")
     cpus = sorted(os.sched_getaffinity(0))
     return lambda: os.sched_setaffinity(0, {cpus[k % len(cpus)]})
 

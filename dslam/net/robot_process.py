@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 import shutil
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +39,7 @@ from dslam.robot.back_half import make_back_half
 from dslam.robot.journal import Journal, KeyframeRecord, MessageRecord, read_journal, read_state
 
 log = logging.getLogger(__name__)
+_NO_POINTS, _NO_TIMES = np.zeros((0, 3)), np.zeros(0)
 
 
 def _views(cfg: DslamConfig, name: str):
@@ -108,16 +110,20 @@ def run_robot(cfg: DslamConfig, name: str, out: str | Path, progress: Progress =
             try:
                 for i in range(first, len(view)):
                     t = float(view.times[i])
-                    late = 0.0  # behind the scan's due time (realtime pace), before its rendering
+                    late = 0.0  # behind the scan's due time (realtime pace), once awake
                     if net.pace is Pace.REALTIME:
-                        delay = wall0 + t / net.speed - time.monotonic()
-                        if delay > 0:
-                            time.sleep(delay)
-                        late = max(-delay, 0.0)
-                    frame = view.frame(i)
+                        due = wall0 + t / net.speed
+                        if due > time.monotonic():
+                            time.sleep(due - time.monotonic())
+                        late = max(time.monotonic() - due, 0.0)
                     t0 = time.perf_counter()
-                    odometry = robot.odometry(frame)
-                    half.submit((i, t, frame, *odometry), late, time.perf_counter() - t0)
+                    frame = view.frame(i)
+                    t1 = time.perf_counter()
+                    pose, points, labels = robot.odometry(frame)
+                    t2 = time.perf_counter()
+                    # the back half needs the frame's index, time and fix, not its raw points
+                    half.submit((i, t, replace(frame, points=_NO_POINTS, timestamps=_NO_TIMES, labels=None),
+                                 pose, points, labels), late, t1 - t0, t2 - t1)
                     bar.advance()
             except BaseException:
                 half.close(reraise=False)  # this error is the one to report
@@ -127,7 +133,7 @@ def run_robot(cfg: DslamConfig, name: str, out: str | Path, progress: Progress =
         robot.finish()
         journal.close()
         result = robot.result({**_net(bus, time.monotonic() - wall0, time.process_time() - cpu0),
-                               "back_half": net.back_half.value, "back_half_waits": half.waits,
+                               "back_half": half.mode.value, "back_half_waits": half.waits,
                                "scan_latency_ms": half.latency.summary()})
     finally:
         bus.close()

@@ -118,7 +118,8 @@ class Ring:
     def relative_poses(self, query: RingDescriptor, targets: list[RingDescriptor],
                        yaws_mod_pi) -> list[tuple[np.ndarray, float]]:
         """:meth:`relative_pose` of one query against many targets (each at its own yaw mod pi), with the
-        FFTs of all of them in one batch on every core."""
+        FFTs of all of them in one batch (:func:`padded_fft`). The poses are those of one call a target,
+        to the FFTs' rounding (about 1e-7 m)."""
         if not targets:
             return []
         rotated = np.stack([rotate_image(query.image, y) for y in yaws_mod_pi])  # (M, n, n)
@@ -180,10 +181,11 @@ def transform_image(img: np.ndarray, yaw: float, tx: float, ty: float) -> np.nda
 
 
 def padded_fft(img: np.ndarray) -> np.ndarray:
-    """2D real FFT over the last two axes, zero-padded to twice the size (no wrap-around in correlation);
-    a stack of images is transformed on every core."""
+    """2D real FFT over the last two axes, zero-padded to twice the size (no wrap-around in correlation).
+    Threads: the caller's ``scipy.fft.set_workers`` (one by default; the in-process team uses every core,
+    a networked robot's back half one, beside its odometry)."""
     n0, n1 = img.shape[-2:]
-    return scipy.fft.rfft2(img, (2 * n0, 2 * n1), axes=(-2, -1), workers=-1)
+    return scipy.fft.rfft2(img, (2 * n0, 2 * n1), axes=(-2, -1))
 
 
 def phase_correlate(a: np.ndarray, b: np.ndarray) -> tuple[tuple[float, float], float]:
@@ -199,7 +201,7 @@ def correlate_spectra(Fa: np.ndarray, Fb: np.ndarray,
     pad = (2 * shape[0], 2 * shape[1])
     cross = Fa * np.conj(Fb)
     cross /= np.maximum(np.abs(cross), 1e-9)
-    r = scipy.fft.irfft2(cross, pad, axes=(-2, -1), workers=-1)  # (M, 2 n0, 2 n1)
+    r = scipy.fft.irfft2(cross, pad, axes=(-2, -1))  # (M, 2 n0, 2 n1)
     m = len(r)
     flat = r.reshape(m, -1).argmax(axis=1)
     iy, ix = np.unravel_index(flat, pad)

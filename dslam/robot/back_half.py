@@ -12,9 +12,9 @@ a core the odometry goes first and the worker catches up in the time between sca
 
 Latency per scan, milliseconds, in ``robots.<r>.net.scan_latency_ms``: ``late`` (how long after the scan
 was due, at its timestamp in a realtime run, the reader got to it: what an inline back half holds it up
-by), ``odometry`` (KISS-ICP's call), ``pose`` (due to pose out: ``late`` + ``odometry``), ``queue`` (the
-scan waiting for the worker), ``back_half`` (the worker's work on it) and ``total`` (due to map and loops
-done).
+by), ``read`` (the scan read or rendered), ``odometry`` (KISS-ICP's call), ``pose`` (due to pose out:
+``late`` + ``read`` + ``odometry``), ``queue`` (the scan waiting for the worker), ``back_half`` (the worker's
+work on it) and ``total`` (due to map and loops done).
 """
 
 from __future__ import annotations
@@ -43,6 +43,7 @@ class ScanJob:
 
     payload: tuple
     late_s: float  # after its due time, when the reader got to the scan
+    read_s: float  # reading (or rendering) the scan
     odometry_s: float
     handed_at: float  # perf_counter when the odometry handed it over
 
@@ -50,15 +51,15 @@ class ScanJob:
 class LatencyLog:
     """Per-scan latency parts, seconds, the latest ``MAX_SCANS_KEPT`` of each."""
 
-    PARTS = ("late", "odometry", "pose", "queue", "back_half", "total")
+    PARTS = ("late", "read", "odometry", "pose", "queue", "back_half", "total")
 
     def __init__(self) -> None:
         self.parts = {k: deque(maxlen=MAX_SCANS_KEPT) for k in self.PARTS}
         self._lock = threading.Lock()
 
     def add(self, job: ScanJob, started: float, done: float) -> None:
-        pose = job.late_s + job.odometry_s
-        parts = (job.late_s, job.odometry_s, pose, started - job.handed_at, done - started,
+        pose = job.late_s + job.read_s + job.odometry_s
+        parts = (job.late_s, job.read_s, job.odometry_s, pose, started - job.handed_at, done - started,
                  pose + done - job.handed_at)
         with self._lock:
             for k, v in zip(self.PARTS, parts):
@@ -83,9 +84,9 @@ class InlineBackHalf:
     def __init__(self, work: Callable[..., None]):
         self.work, self.latency, self.waits = work, LatencyLog(), 0
 
-    def submit(self, payload: tuple, late_s: float, odometry_s: float) -> None:
+    def submit(self, payload: tuple, late_s: float, read_s: float, odometry_s: float) -> None:
         started = time.perf_counter()
-        job = ScanJob(payload, late_s, odometry_s, started)
+        job = ScanJob(payload, late_s, read_s, odometry_s, started)
         self.work(*payload)
         self.latency.add(job, started, time.perf_counter())
 
@@ -107,20 +108,36 @@ class ThreadBackHalf:
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
         self._thread.start()
 
-    def submit(self, payload: tuple, late_s: float, odometry_s: float) -> None:
+    def submit(self, payload: tuple, late_s: float, read_s: float, odometry_s: float) -> None:
         """Hand over one scan's ``payload`` (what ``work`` takes), with how late the reader got to it and
-        the seconds of its odometry."""
+        the seconds of its reading and odometry. Waits while the queue is full, unless the worker died."""
         self._raise()
-        job = ScanJob(payload, late_s, odometry_s, time.perf_counter())
+        job = ScanJob(payload, late_s, read_s, odometry_s, time.perf_counter())
         try:
             self._q.put_nowait(job)
+            return
         except queue.Full:
             self.waits += 1
-            self._q.put(job)
+        while True:
+            try:
+                self._q.put(job, timeout=0.5)
+                return
+            except queue.Full:
+                self._raise()  # a worker that failed drains the queue; one that died cannot
+                if not self._thread.is_alive():
+                    raise RuntimeError("the back half's thread has stopped") from None
 
     def close(self, reraise: bool = True) -> None:
-        """Wait until every scan handed over is done; raise the worker's error if it had one."""
-        self._q.put(self._STOP)
+        """Wait until every scan handed over is done; raise the worker's error if it had one. With
+        ``reraise=False`` (the reader failed) the scans still queued are dropped, not worked on."""
+        if not reraise:
+            self._failed = True
+        while self._thread.is_alive():
+            try:
+                self._q.put(self._STOP, timeout=0.5)
+                break
+            except queue.Full:
+                continue
         self._thread.join()
         if reraise:
             self._raise()
@@ -131,19 +148,20 @@ class ThreadBackHalf:
             raise error
 
     def _run(self) -> None:
-        if self.nice:
-            _lower_priority(self.nice)
-        while (job := self._q.get()) is not self._STOP:
-            if self._failed:
-                continue  # after an error: drain, so the reader is never blocked on a full queue
-            started = time.perf_counter()
-            try:
+        try:
+            if self.nice:
+                _lower_priority(self.nice)
+            while (job := self._q.get()) is not self._STOP:
+                if self._failed:
+                    continue  # after an error: drain, so the reader is never blocked on a full queue
+                started = time.perf_counter()
                 self.work(*job.payload)
-            except BaseException as e:  # handed to the reading thread, which reports it
-                log.error("back half failed: %s: %s", type(e).__name__, e)
-                self._error, self._failed = e, True
-                continue
-            self.latency.add(job, started, time.perf_counter())
+                self.latency.add(job, started, time.perf_counter())
+        except BaseException as e:  # handed to the reading thread, which reports it
+            log.error("back half failed: %s: %s", type(e).__name__, e)
+            self._error, self._failed = e, True
+            while self._q.get() is not self._STOP:  # drain until the reader closes
+                pass
 
 
 def _lower_priority(nice: int) -> None:
