@@ -4,17 +4,17 @@ KISS-ICP alone (loops, back end and map off; it still picks keyframes, builds th
 them, inline), side by side in one run, alternating.
 
     dslam sim export configs/kitti08_quick.yaml --out DATA --frames 0:1900   # the scans, once
-    python experiments/bench_latency.py --data DATA [--config configs/kitti08_quick.yaml] [--speed 0.33]
+    python experiments/bench_latency.py [--data DATA] [--config configs/kitti08_quick.yaml] [--speed 0.33]
                                         [--reps 2]
 
 ``pose`` is a scan's latency from its due time (its timestamp, divided by ``--speed``) to its pose: how
 long the reader was behind (``late``: what an inline back half holds it up by), plus reading the scan
 (``read``) and KISS-ICP's call.
-With ``--data`` (a KITTI folder: the simulated scans exported once) the robots read their scans as from a
-sensor driver; without it each renders them in its own process before their odometry, which costs about
-as much as the odometry and makes every condition late. Each robot runs on a core of its own
-(``comm.net.pin_cpus``), as on a robot with a computer of its own: two robots unpinned on two cores ran
-KISS-ICP's thread pools against each other, and KISS-ICP alone fell seconds behind its scans.
+The robots read their scans as from a sensor driver, from a KITTI folder: ``--data``, or the config's
+simulated scans exported into a temporary folder first (a robot rendering its own scans in its process
+spent about as long on that as on its odometry, which made every condition late). Each robot runs on a
+core of its own (``comm.net.pin_cpus``), as on a robot with a computer of its own: two robots unpinned on
+two cores ran KISS-ICP's thread pools against each other, and KISS-ICP alone fell seconds behind its scans.
 Medians over the repetitions of each robot's p50 / p99 in milliseconds, and the ratio of ``pose`` p99 to
 KISS-ICP alone. Writes ``bench_latency.md`` and ``bench_latency.json``.
 """
@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -32,6 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import numpy as np  # noqa: E402
 from common import RESULTS, ROOT, command_line, fmt, publish  # noqa: E402
 
+from dslam.config import load_config  # noqa: E402
 from dslam.net.launcher import run_team  # noqa: E402
 
 CONDITIONS = {
@@ -45,9 +47,9 @@ CONDITIONS = {
 PARTS = ("late", "read", "odometry", "pose", "queue", "back_half", "total")
 
 
-def run_once(config: Path, speed: float, overrides: list[str], out: Path, data: Path | None = None) -> dict:
+def run_once(config: Path, speed: float, overrides: list[str], out: Path, data: Path) -> dict:
     """{robot: its net entry (scan_latency_ms, back_half_waits) and loops} of one team run."""
-    source = [] if data is None else ["dataset.kind=kitti", f"dataset.kitti.root={Path(data).resolve()}"]
+    source = ["dataset.kind=kitti", f"dataset.kitti.root={Path(data).resolve()}"]
     s = run_team(config, out, [f"comm.net.speed={speed}", "comm.net.pace=realtime", "eval.plot=false",
                                "comm.net.pin_cpus=true", *source, *overrides])
     bad = {r: c for r, c in s["exit_codes"].items() if c != 0}
@@ -59,9 +61,19 @@ def run_once(config: Path, speed: float, overrides: list[str], out: Path, data: 
             for r, v in s["robots"].items()}
 
 
+def export_scans(config: Path, out: Path) -> Path:
+    """The config's simulated scans, frames 0 to its last robot's stop, as a KITTI folder under ``out``."""
+    stop = max(r.stop for r in load_config(config).robots)
+    subprocess.run([sys.executable, "-m", "dslam.cli.main", "sim", "export", str(config), "--out", str(out),
+                    "--frames", f"0:{stop}"], check=True, stdout=subprocess.DEVNULL)
+    return out
+
+
 def measure(config: Path, speed: float, reps: int, data: Path | None = None) -> dict:
+    """Every condition ``reps`` times, alternating; without ``data`` the scans are exported first."""
     runs: dict[str, list[dict]] = {c: [] for c in CONDITIONS}
     with tempfile.TemporaryDirectory() as tmp:
+        data = data if data is not None else export_scans(config, Path(tmp) / "scans")
         for k in range(reps):
             for j, (label, overrides) in enumerate(CONDITIONS.items()):
                 runs[label].append(run_once(config, speed, overrides, Path(tmp) / f"{k}_{j}", data))
@@ -101,11 +113,11 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", type=Path, default=ROOT / "configs" / "kitti08_quick.yaml")
     ap.add_argument("--speed", type=float, default=0.33,
-                    help="data seconds per wall second (0.33: two robots and their renderers keep up on "
-                         "two cores)")
+                    help="data seconds per wall second (0.33: KISS-ICP on one core of this machine keeps "
+                         "up, at 100 ms a scan median, 300 ms p99)")
     ap.add_argument("--reps", type=int, default=2)
     ap.add_argument("--data", type=Path, help="a KITTI folder of the scans (dslam sim export), read as from "
-                                             "a driver; default: each robot renders its own")
+                                             "a driver; default: the config's scans, exported first")
     ap.add_argument("--out", type=Path, default=RESULTS)
     a = ap.parse_args(argv)
     runs = measure(a.config, a.speed, a.reps, a.data)

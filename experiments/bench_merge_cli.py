@@ -45,14 +45,17 @@ def pair(folder: Path) -> tuple[Path, Path]:
     return write_text_grid(folder / "a.txt", trial.a.cells), write_text_grid(folder / "b.txt", trial.b.cells)
 
 
-def timed(code: Path, a: Path, b: Path, out: Path) -> tuple[float, float]:
-    """Wall seconds of the whole command run from checkout ``code``, and the merge's own seconds."""
+def timed(code: Path, a: Path, b: Path, out: Path) -> tuple[float, float, tuple[float, float, float]]:
+    """Wall seconds of the whole command run from checkout ``code``, the merge's own seconds and the
+    transform it found (dx, dy cells; theta degrees)."""
     env = {**os.environ, "PYTHONPATH": str(code)}
     t0 = time.perf_counter()
     subprocess.run([sys.executable, *COMMAND, str(a), str(b), "--out", str(out)], check=True, env=env,
                    cwd=code, capture_output=True)
     wall = time.perf_counter() - t0
-    return wall, json.loads((out / "merged.json").read_text())["seconds"]
+    merged = json.loads((out / "merged.json").read_text())
+    t = merged["transform"]
+    return wall, merged["seconds"], (t["dx_cells"], t["dy_cells"], t["theta_deg"])
 
 
 def table(baseline: str | None, reps: int, command: str) -> str:
@@ -75,14 +78,17 @@ def table(baseline: str | None, reps: int, command: str) -> str:
     rows = [f"# dslam merge-grids as a whole command\n\n`{command}`\n",
             f"A 540 x 540 pair cut from the Intel map (B turned by 30 degrees), {reps} runs each, "
             "alternating.\n",
-            "| code | command median [s] | command min [s] | merge median [s] |", "|---|---|---|---|"]
+            "| code | command median [s] | command min [s] | merge median [s] | transform (dx, dy cells; "
+            "theta deg) |", "|---|---|---|---|---|"]
     for label, t in times.items():
-        w, m = np.array(t).T
-        rows.append(f"| {label} | {np.median(w):.2f} | {w.min():.2f} | {np.median(m):.2f} |")
+        w, m = np.array([x[:2] for x in t]).T
+        found = sorted({tuple(round(v, 2) for v in x[2]) for x in t})  # one, unless runs disagree
+        rows.append(f"| {label} | {np.median(w):.2f} | {w.min():.2f} | {np.median(m):.2f} | "
+                    f"{'; '.join(str(f) for f in found)} |")
     if baseline:
-        (w0, _), (w1, _) = (np.array(t).T for t in times.values())
+        w0, w1 = (np.median([x[0] for x in t]) for t in times.values())
         rows.append(f"\nRatio of the medians, this checkout to {baseline}: "
-                    f"{np.median(w0) / np.median(w1):.2f}.")
+                    f"{w0 / w1:.2f}.")
     return "\n".join(rows) + "\n"
 
 
