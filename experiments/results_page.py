@@ -239,6 +239,14 @@ verified candidate.
   `e`'s pitch 5-14 mrad off where its final pass put it all through the run (replayed), which moved
   every pose it sent against its final trajectory, so every pose a robot hands out is anchored where GNSS
   first placed ENU (0.05 / 0.05 m at 428beac; transform 0.1 mrad, 2 cm off).
+- **Cost on `realism: kitti`** (issue 19; `make demo` at commit dfb87c6, alone on the machine, KISS-ICP's
+  default threads): everything a robot computes is 1.59x (r0) and 1.44x (r1) KISS-ICP alone on the same
+  scans (173.7 s against 109.4 s, 271.0 s against 187.6 s; the goal is 1.25x): loops 42.5 / 47.7 s (own
+  and peers' queries, RING's translation step the largest part, then ICP), mapping 14.0 / 23.4 s, keyframes
+  and submaps 6.7 / 10.7 s, back end 0.5 / 0.8 s. The global map holds 10.8 / 13.1 bytes a point (26.9 /
+  18.9 MB per km). In a networked robot the back half runs beside the odometry, so a scan's pose waits on
+  none of it: [bench_latency.md](#bench_latencymd) (pose p99 1.09 / 1.00x KISS-ICP alone, 1.16 / 1.40x
+  with the back half inline).
 - **The effects one at a time on 04** (`python experiments/realism.py --sequences 04 --effects-on 04
   --workers 2 --out <folder>`; 04 is a straight road, 271 frames, and 2.5 times its published drift):
   0.89 % with everything on (KISS-ICP on the real scans: 0.36 %). Switched off one at a time: the
