@@ -65,3 +65,14 @@ def test_smm_shifts_of_equal_counts_are_ordered_by_lag_not_by_fft_noise():
     near_a[10, 5:55] = True  # a wall: a single cell of B lands on it at 50 shifts, one cell each
     shifts = _Correlator(near_a, np.zeros((1, 2))).shifts(np.zeros((1, 2)), 3)
     assert shifts == [(5.0, 10.0), (9.0, 10.0), (13.0, 10.0)]  # the lowest lags, 3 cells apart
+
+
+def test_smm_shifts_reach_negative_lags_through_the_wrap_around():
+    from dslam.merge.smm import _Correlator
+
+    near_a = np.zeros((40, 40), bool)
+    near_a[0:6, 0:6] = True  # a 6 x 6 block of A at its corner; B a 10 x 10 block at (4..13, 4..13)
+    b = 4.0 + np.stack(np.meshgrid(np.arange(10.0), np.arange(10.0)), axis=-1).reshape(-1, 2)
+    # B covers all 36 cells of A's block at the 25 shifts (-8..-4, -8..-4), image lags -4..0 (wrapped):
+    # the lowest first, 3 cells apart
+    assert _Correlator(near_a, b).shifts(b, 3) == [(-8.0, -8.0), (-4.0, -8.0), (-8.0, -4.0)]

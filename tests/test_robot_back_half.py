@@ -2,6 +2,7 @@
 
 import os
 import threading
+import time
 
 import pytest
 
@@ -70,15 +71,29 @@ def test_a_worker_error_reaches_the_reader_and_later_scans_are_not_worked_on():
     assert done == [0, 1, 2]
 
 
-def test_a_worker_error_stops_the_reader_at_its_next_scan_even_on_a_full_queue():
+def test_a_worker_error_stops_the_reader_at_its_next_scan():
     def work(i):
         raise ValueError(f"bad submap {i}")
 
     half = ThreadBackHalf(work, max_queue=2)
     with pytest.raises(ValueError, match="bad submap 0"):
-        for i in range(1000):  # the reader never hangs on the full queue of a failed worker
+        for i in range(1000):  # the failed worker drains: the reader never hangs on its queue
             half.submit((i,), 0.0, 0.0, 0.0)
     half.close()  # the error was reported once
+
+
+class _DiesAfterOneScan(ThreadBackHalf):
+    def _run(self) -> None:  # a thread that ends without an error, as if killed
+        self._q.get()
+
+
+def test_a_worker_thread_that_died_stops_the_reader_on_the_full_queue_and_close_says_so():
+    half = _DiesAfterOneScan(lambda i: None, max_queue=1)
+    with pytest.raises(RuntimeError, match="has stopped"):
+        for i in range(10):  # one taken, one queued, then the queue stays full
+            half.submit((i,), 0.0, 0.0, 0.0)
+    with pytest.raises(RuntimeError, match="1 scans undone"):
+        half.close()
 
 
 def test_a_reader_that_failed_drops_the_scans_still_queued():
@@ -95,22 +110,29 @@ def test_a_reader_that_failed_drops_the_scans_still_queued():
     started.wait(5)
     closer = threading.Thread(target=half.close, kwargs={"reraise": False})
     closer.start()
+    while not half._failed:  # the reader's failure is known before the worker goes on
+        time.sleep(0.001)
     gate.set()
     closer.join(5)
     assert not closer.is_alive() and done == [0]  # the one under way finishes; the rest are dropped
 
 
-def test_latency_parts_add_up_per_scan():
-    half = InlineBackHalf(lambda i: None)
+@pytest.mark.parametrize("make", [lambda: InlineBackHalf(lambda i: time.sleep(0.001)),
+                                  lambda: ThreadBackHalf(lambda i: time.sleep(0.001), max_queue=4)],
+                         ids=["inline", "thread"])
+def test_latency_parts_add_up_per_scan(make):
+    half = make()
     for i in range(20):
         half.submit((i,), late_s=0.005, read_s=0.002, odometry_s=0.01)
+    half.close()
     s = half.latency.summary()
     assert s["scans"] == 20 and s["odometry"]["median"] == pytest.approx(10.0)
     assert s["late"]["median"] == pytest.approx(5.0) and s["read"]["median"] == pytest.approx(2.0)
     assert s["pose"]["median"] == pytest.approx(17.0)
     parts = [half.latency.parts[k] for k in ("pose", "queue", "back_half", "total")]
     for pose, queued, work, total in zip(*parts):
-        assert total == pytest.approx(pose + queued + work)
+        assert work >= 0.001 and total == pytest.approx(pose + queued + work)
+    assert (max(half.latency.parts["queue"]) > 0.001) == (half.mode is BackHalfMode.THREAD)  # scans waited
 
 
 def test_make_back_half_follows_the_mode():

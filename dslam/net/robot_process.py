@@ -113,8 +113,9 @@ def run_robot(cfg: DslamConfig, name: str, out: str | Path, progress: Progress =
                     late = 0.0  # behind the scan's due time (realtime pace), once awake
                     if net.pace is Pace.REALTIME:
                         due = wall0 + t / net.speed
-                        if due > time.monotonic():
-                            time.sleep(due - time.monotonic())
+                        delay = due - time.monotonic()  # one reading: a second one may lie past due
+                        if delay > 0:
+                            time.sleep(delay)
                         late = max(time.monotonic() - due, 0.0)
                     t0 = time.perf_counter()
                     frame = view.frame(i)

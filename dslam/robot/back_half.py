@@ -141,6 +141,8 @@ class ThreadBackHalf:
         self._thread.join()
         if reraise:
             self._raise()
+            if not self._q.empty():  # a worker that died without an error left scans undone
+                raise RuntimeError(f"the back half's thread stopped with {self._q.qsize()} scans undone")
 
     def _raise(self) -> None:
         if self._error is not None:
