@@ -68,3 +68,19 @@ def test_one_batch_of_targets_gives_each_target_s_own_relative_pose():
         one, one_peak = RING.relative_pose(query, target, yaw)
         np.testing.assert_allclose(xyyaw, one, atol=1e-9)
         assert peak == pytest.approx(one_peak, abs=1e-6)
+
+
+def test_the_spectrum_of_a_flipped_image_is_the_conjugate_times_the_phase_ramp():
+    from dslam.place.ring import flip_phase, padded_fft
+
+    img = np.random.default_rng(3).random((2, 12, 9)).astype(np.float32)  # a stack, not square
+    np.testing.assert_allclose(padded_fft(img[:, ::-1, ::-1]), flip_phase((12, 9)) * np.conj(padded_fft(img)),
+                               atol=1e-4)
+
+
+def test_a_query_turned_by_more_than_half_a_turn_is_resolved_by_the_flipped_branch():
+    for yaw in (2.5, -2.0):  # yaw mod pi alone would be off by pi
+        query = RING.describe(grid_seen_from(SCENE, se2_to_T(1.5, -1.0, yaw)))
+        (x, y, found), _ = RING.relative_pose(query, MAP, yaw % np.pi)
+        assert abs((found - yaw + np.pi) % (2 * np.pi) - np.pi) < np.radians(3)
+        assert np.hypot(x - 1.5, y + 1.0) < 1.5

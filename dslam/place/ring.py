@@ -19,6 +19,7 @@ pose of the query keyframe in the map keyframe's frame, in SE(2) (x, y in metres
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 import scipy.fft
@@ -41,13 +42,14 @@ class RingDescriptor:
     spectrum_fft: np.ndarray  # (n_angles // 2 + 1, n_freq) complex64: rFFT along theta of the unit-norm S
     image: np.ndarray  # (n, n) float32 bird's-eye image, for the translation step
     cell_m: float
-    _image_fft: np.ndarray | None = field(default=None, repr=False)  # padded 2D spectrum, made on first use
+    _image_fft: np.ndarray | None = field(default=None, repr=False)  # whitened spectrum, made on first use
 
     @property
     def image_fft(self) -> np.ndarray:
-        """Zero-padded 2D real FFT of the image (phase correlation against this descriptor reuses it)."""
+        """Zero-padded 2D real FFT of the image, whitened (:func:`whiten`): phase correlation against this
+        descriptor reuses it."""
         if self._image_fft is None:
-            self._image_fft = padded_fft(self.image)
+            self._image_fft = whiten(padded_fft(self.image))
         return self._image_fft
 
 
@@ -123,12 +125,14 @@ class Ring:
         if not targets:
             return []
         rotated = np.stack([rotate_image(query.image, y) for y in yaws_mod_pi])  # (M, n, n)
-        # rotating by a further pi about the image centre flips both axes, exactly
-        spectra = padded_fft(np.concatenate([rotated, rotated[:, ::-1, ::-1]]))  # (2M, ...): yaw, yaw + pi
-        target_fft = np.stack([t.image_fft for t in targets])
-        shifts, peaks = correlate_spectra(np.concatenate([target_fft, target_fft]), spectra,
-                                          targets[0].image.shape)
+        at_yaw = whiten(padded_fft(rotated))
+        # rotating by a further pi about the image centre flips both axes, exactly, and the spectrum of a
+        # flipped real image is the conjugate one times a phase ramp: no second FFT
+        spectra = np.stack([at_yaw, flip_phase(rotated.shape[-2:]) * np.conj(at_yaw)])  # (2, M, ...)
         m = len(targets)
+        target_fft = np.stack([t.image_fft for t in targets])  # (M, ...), against yaw and yaw + pi alike
+        shifts, peaks = correlate_spectra(target_fft[None], spectra, targets[0].image.shape)
+        shifts, peaks = shifts.reshape(2 * m, 2), peaks.reshape(2 * m)
         out = []
         for k, (target, yaw) in enumerate(zip(targets, yaws_mod_pi)):
             j = k if peaks[k] >= peaks[m + k] else m + k  # the higher peak; yaw on a tie
@@ -188,20 +192,36 @@ def padded_fft(img: np.ndarray) -> np.ndarray:
     return scipy.fft.rfft2(img, (2 * n0, 2 * n1), axes=(-2, -1))
 
 
+@lru_cache(maxsize=8)
+def flip_phase(shape: tuple[int, int]) -> np.ndarray:
+    """The phase ramp P with padded_fft(x[::-1, ::-1]) = P conj(padded_fft(x)) for a real image x of
+    ``shape`` (both axes flipped within the image, then zero-padded):
+    exp(-2 pi i sum_a k_a (n_a - 1) / N_a)."""
+    (n0, n1), (N0, N1) = shape, (2 * shape[0], 2 * shape[1])
+    k0, k1 = np.arange(N0)[:, None], np.arange(N1 // 2 + 1)[None, :]
+    return np.exp(-2j * np.pi * (k0 * (n0 - 1) / N0 + k1 * (n1 - 1) / N1)).astype(np.complex64)
+
+
+def whiten(F: np.ndarray) -> np.ndarray:
+    """A spectrum at unit magnitude (phase only), so that the product of two is their normalised
+    cross-power spectrum: F_a conj(F_b) / |F_a conj(F_b)| = W_a conj(W_b)."""
+    return F / np.maximum(np.abs(F), 1e-9)
+
+
 def phase_correlate(a: np.ndarray, b: np.ndarray) -> tuple[tuple[float, float], float]:
     """Shift (x, y) in pixels that moves image ``b`` onto ``a`` (a(p) ~ b(p - s)), and the peak value."""
-    shifts, peaks = correlate_spectra(padded_fft(a)[None], padded_fft(b)[None], a.shape)
+    shifts, peaks = correlate_spectra(whiten(padded_fft(a))[None], whiten(padded_fft(b))[None], a.shape)
     return (float(shifts[0, 0]), float(shifts[0, 1])), float(peaks[0])
 
 
-def correlate_spectra(Fa: np.ndarray, Fb: np.ndarray,
+def correlate_spectra(Wa: np.ndarray, Wb: np.ndarray,
                       shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """Phase correlation of stacked padded spectra (M, ...) of images of ``shape``: shifts (M, 2) (x, y)
-    in pixels, refined to sub-pixel by a parabola along each axis, and peaks (M,)."""
+    """Phase correlation of whitened padded spectra (:func:`whiten`; stacks that broadcast to (..., M,
+    rows, cols)) of images of ``shape``: shifts (..., M, 2) (x, y) in pixels, refined to sub-pixel by a
+    parabola along each axis, and peaks (..., M)."""
     pad = (2 * shape[0], 2 * shape[1])
-    cross = Fa * np.conj(Fb)
-    cross /= np.maximum(np.abs(cross), 1e-9)
-    r = scipy.fft.irfft2(cross, pad, axes=(-2, -1))  # (M, 2 n0, 2 n1)
+    lead = np.broadcast_shapes(Wa.shape, Wb.shape)[:-2]
+    r = scipy.fft.irfft2(Wa * np.conj(Wb), pad, axes=(-2, -1)).reshape(-1, *pad)  # (M, 2 n0, 2 n1)
     m = len(r)
     flat = r.reshape(m, -1).argmax(axis=1)
     iy, ix = np.unravel_index(flat, pad)
@@ -217,4 +237,4 @@ def correlate_spectra(Fa: np.ndarray, Fb: np.ndarray,
     fx = sub(r[rows, iy, (ix - 1) % pad[1]], peaks, r[rows, iy, (ix + 1) % pad[1]], ix)
     fy = np.where(fy > pad[0] / 2, fy - pad[0], fy)
     fx = np.where(fx > pad[1] / 2, fx - pad[1], fx)
-    return np.stack([fx, fy], axis=1).astype(float), peaks.astype(float)
+    return np.stack([fx, fy], axis=1).astype(float).reshape(*lead, 2), peaks.astype(float).reshape(lead)
