@@ -243,7 +243,9 @@ verified candidate.
   default threads): everything a robot computes is 1.59x (r0) and 1.44x (r1) KISS-ICP alone on the same
   scans (173.7 s against 109.4 s, 271.0 s against 187.6 s; the goal is 1.25x): loops 42.5 / 47.7 s (own
   and peers' queries, RING's translation step the largest part, then ICP), mapping 14.0 / 23.4 s, keyframes
-  and submaps 6.7 / 10.7 s, back end 0.5 / 0.8 s. The global map holds 10.8 / 13.1 bytes a point (26.9 /
+  and submaps 6.7 / 10.7 s, back end 0.5 / 0.8 s. At 40aa579 (one forward FFT a match in RING's
+  translation step): 1.53x / 1.41x, loops 39.8 / 44.5 s, the same loops and ATE to the millimetre; its
+  odometry ran 8 % slower (118.1 / 201.9 s), so part of that ratio's fall is the machine's load. The global map holds 10.8 / 13.1 bytes a point (26.9 /
   18.9 MB per km). In a networked robot the back half runs beside the odometry, so a scan's pose waits on
   none of it: [bench_latency.md](#bench_latencymd) (pose p99 1.09 / 1.00x KISS-ICP alone, 1.16 / 1.40x
   with the back half inline).
