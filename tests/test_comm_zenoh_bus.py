@@ -69,16 +69,33 @@ def test_a_flood_waits_within_the_receive_budget_and_the_robot_still_hears_its_p
     got = []
     b.subscribe("b", "submap", lambda s, p, t: got.append(p))
     stranger = _session(ZenohParams(team="t", connect=["tcp/127.0.0.1:27467"]))
-    time.sleep(0.5)
-    junk = bytes(60_000)
-    for _ in range(100):  # 6 MB while b handles nothing
-        stranger.put("t/x/submap", junk)
-    a.publish("a", "submap", b"real", 0.0)
-    deadline = time.monotonic() + 5.0
-    while time.monotonic() < deadline and b.endpoint.counts["rx_overflow"] < 50:
-        time.sleep(0.05)
-    assert b.endpoint.counts["rx_overflow"] >= 50 and b._rx_bytes <= 1 << 20
-    _wait(lambda: got == [b"real"], [a, b], 10.0)
-    assert got == [b"real"]
-    stranger.close()
-    a.close(), b.close()
+    try:  # sessions left open would keep the test process from exiting
+        junk = bytes(60_000)
+        deadline = time.monotonic() + 20.0
+        while time.monotonic() < deadline and b.endpoint.counts["rx_overflow"] < 50:
+            for _ in range(20):  # 1.2 MB a round while b handles nothing, until the stranger's link is up
+                stranger.put("t/x/submap", junk)
+            time.sleep(0.05)
+        a.publish("a", "submap", b"real", 0.0)
+        assert b.endpoint.counts["rx_overflow"] >= 50 and b._rx_bytes <= 1 << 20
+        _wait(lambda: got == [b"real"], [a, b], 10.0)
+        assert got == [b"real"]
+    finally:
+        stranger.close()
+        a.close(), b.close()
+
+
+def test_a_program_that_fails_before_closing_its_buses_still_exits_with_its_error():
+    import subprocess
+    import sys
+
+    script = f"""
+from dslam.comm.zenoh_bus import ZenohBus, ZenohParams
+a = ZenohBus("a", ZenohParams(team="t", listen=["tcp/127.0.0.1:27471"]), {KEY!r})
+b = ZenohBus("b", ZenohParams(team="t", listen=["tcp/127.0.0.1:27472"], connect=["tcp/127.0.0.1:27471"]),
+             {KEY!r})
+b.subscribe("b", "submap", lambda s, p, t: None)
+raise RuntimeError("failed with both buses open")
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 1 and "failed with both buses open" in done.stderr

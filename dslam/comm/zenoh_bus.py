@@ -14,6 +14,7 @@ own clock; resent messages go through the same loss).
 
 from __future__ import annotations
 
+import atexit
 import json
 import logging
 import queue
@@ -55,7 +56,27 @@ def _session(p: ZenohParams):
     c.insert_json5("listen/endpoints", json.dumps(p.listen))
     c.insert_json5("connect/endpoints", json.dumps(p.connect))
     c.insert_json5("scouting/multicast/enabled", "false")
-    return zenoh.open(c)
+    session = zenoh.open(c)
+    _OPEN.add(session)
+    return session
+
+
+_OPEN: set = set()  # sessions not closed by their bus yet (Zenoh's sessions take no weak references)
+
+
+def _close_open_sessions() -> None:
+    """A Zenoh session still open at exit keeps the interpreter from finishing (Python joins its callback
+    threads, which end only with the session), so a program that failed before closing its bus would hang
+    instead of exiting with its error. Runs before those threads are joined."""
+    for session in list(_OPEN):
+        try:
+            session.close()
+        except Exception as e:  # exiting anyway
+            log.debug("closing a Zenoh session at exit: %s", e)
+
+
+# threading's hook runs before non-daemon threads are joined (as concurrent.futures uses it); atexit after
+getattr(threading, "_register_atexit", atexit.register)(_close_open_sessions)
 
 
 class ZenohBus(Bus):
@@ -152,3 +173,4 @@ class ZenohBus(Bus):
 
     def close(self) -> None:
         self.session.close()
+        _OPEN.discard(self.session)
