@@ -48,6 +48,9 @@ class ZenohParams(BaseModel):
                                  "past it what arrives is dropped (rx_overflow)")
 
 
+_OPEN: set = set()  # sessions not closed by their bus yet (Zenoh's sessions take no weak references)
+
+
 def _session(p: ZenohParams):
     import zenoh
 
@@ -59,9 +62,6 @@ def _session(p: ZenohParams):
     session = zenoh.open(c)
     _OPEN.add(session)
     return session
-
-
-_OPEN: set = set()  # sessions not closed by their bus yet (Zenoh's sessions take no weak references)
 
 
 def _close_open_sessions() -> None:

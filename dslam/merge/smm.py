@@ -164,7 +164,7 @@ class _Correlator:
         counts = np.rint(corr).astype(np.int64).ravel()  # cells of B on A: whole numbers, FFT noise off
         m = min(20 * n, counts.size)
         kth = np.partition(counts, counts.size - m)[counts.size - m]  # the m-th largest count
-        # ties at it all kept, ordered below (no FFT noise decides); a lag with no cell of B on A never
+        # ties at it all kept, ordered below (no FFT noise decides); lags with no cell of B on A left out
         top = np.flatnonzero(counts >= max(kth, 1))
         r, c = np.unravel_index(top, shape)
         r = np.where(r > shape[0] - hb, r - shape[0], r)

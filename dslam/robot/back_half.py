@@ -118,31 +118,31 @@ class ThreadBackHalf:
             return
         except queue.Full:
             self.waits += 1
-        while True:
-            try:
-                self._q.put(job, timeout=0.5)
-                return
-            except queue.Full:
-                self._raise()  # a worker that failed drains the queue; one that died cannot
-                if not self._thread.is_alive():
-                    raise RuntimeError("the back half's thread has stopped") from None
+        if not self._put(job):  # a worker that failed drains the queue; one that died cannot
+            self._raise()
+            raise RuntimeError("the back half's thread has stopped")
 
     def close(self, reraise: bool = True) -> None:
         """Wait until every scan handed over is done; raise the worker's error if it had one. With
         ``reraise=False`` (the reader failed) the scans still queued are dropped, not worked on."""
         if not reraise:
             self._failed = True
-        while self._thread.is_alive():
-            try:
-                self._q.put(self._STOP, timeout=0.5)
-                break
-            except queue.Full:
-                continue
+        self._put(self._STOP)
         self._thread.join()
         if reraise:
             self._raise()
             if not self._q.empty():  # a worker that died without an error left scans undone
                 raise RuntimeError(f"the back half's thread stopped with {self._q.qsize()} scans undone")
+
+    def _put(self, item: ScanJob | None) -> bool:
+        """Put ``item`` in the queue, waiting while it is full; False if the worker thread has stopped."""
+        while self._thread.is_alive():
+            try:
+                self._q.put(item, timeout=0.5)
+                return True
+            except queue.Full:
+                pass
+        return False
 
     def _raise(self) -> None:
         if self._error is not None:
