@@ -17,6 +17,7 @@ import scipy.fft
 
 from dslam import __version__
 from dslam.config import DslamConfig, write_config
+from dslam.core.parallel import threads
 from dslam.core.progress import NullProgress, Progress
 from dslam.datasets.registry import build_views
 from dslam.datasets.split import RobotView
@@ -76,7 +77,8 @@ class Pipeline:
     def _team(self) -> None:
         self.team = Team(self.cfg, self.views, observer=self.observer)
         t0 = time.perf_counter()
-        with scipy.fft.set_workers(-1):  # the robots run one after another: their FFTs may use every core
+        # the robots run one after another: their FFTs and the parts of their steps may use every core
+        with scipy.fft.set_workers(-1), threads(-1):
             self.team.run(self.progress)
         self.summary["timing"]["team_s"] = time.perf_counter() - t0
 

@@ -1,7 +1,7 @@
 import numpy as np
 
 from dslam.core.geometry import make_T, rot_z
-from dslam.frontend.keyframes import KeyframeParams, KeyframeSelector, voxel_downsample
+from dslam.frontend.keyframes import KeyframeParams, KeyframeSelector, _stable_order, voxel_downsample
 from tests.helpers import straight_trajectory
 
 PTS = np.random.default_rng(0).uniform(-10, 10, (500, 3))
@@ -48,3 +48,9 @@ def test_the_voxel_filter_gives_open3d_s_points_and_first_labels():
     ref_pts, ref_lab = np.asarray(ref.points), labels[[ix[0] for ix in idx]]
     a, b = np.lexsort(down.T), np.lexsort(ref_pts.T)
     assert np.allclose(down[a], ref_pts[b], atol=1e-9) and np.array_equal(lab[a], ref_lab[b])
+
+
+def test_the_voxel_order_is_the_stable_sort_of_the_keys():
+    key = np.random.default_rng(4).integers(0, 50, 5000)  # many points a voxel
+    assert np.array_equal(_stable_order(key, 50), np.argsort(key, kind="stable"))
+    assert np.array_equal(_stable_order(key, 2**60), np.argsort(key, kind="stable"))  # no room: merge sort

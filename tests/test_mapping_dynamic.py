@@ -107,3 +107,12 @@ def test_pixels_are_the_spherical_angles_of_each_point():
     assert np.array_equal(i, np.floor((el - p.elevation_deg[0]) / p.elevation_step_deg).astype(int))
     assert np.array_equal(j, np.floor(az / p.azimuth_step_deg).astype(int) % cols)
     assert (rows, cols) == (67, 900)
+
+
+def test_threads_change_nothing_in_the_flags():
+    from dslam.core.parallel import threads
+
+    one = _drive(30)
+    with threads(2):
+        two = _drive(30)
+    assert len(one) == len(two) and all(np.array_equal(a.dynamic, b.dynamic) for a, b in zip(one, two))

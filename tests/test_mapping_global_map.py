@@ -32,6 +32,13 @@ def test_only_moved_anchors_are_retransformed_and_follow_their_pose():
     assert m.set_poses(poses) == 1 and m.retransformed == before + 1
     a = m.anchors[("r0", 9)]
     assert np.allclose(a.world, a.points @ rot_z(0.1).T + np.array([90.0, 5.0, 0]), atol=1e-4)
+    poses[("r0", 7)] = poses[("r0", 7)] @ make_T(rot_z(0.0005), np.zeros(3))  # turned under tolerance
+    poses[("r0", 6)] = poses[("r0", 6)] @ make_T(rot_z(0.002), np.zeros(3))  # and over it
+    m.add(("r1", 0), _cube(50, 1, 2.0))  # not placed yet: placed by its first pose
+    poses[("r1", 0)] = np.eye(4)
+    assert m.set_poses(poses) == 2 and m.anchors[("r1", 0)].T_shared_kf is not None
+    assert np.allclose(m.anchors[("r0", 6)].T_shared_kf, poses[("r0", 6)])
+    assert not np.allclose(m.anchors[("r0", 7)].T_shared_kf, poses[("r0", 7)])
 
 
 def test_flagged_points_leave_the_map_and_far_points_never_enter():

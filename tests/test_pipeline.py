@@ -75,3 +75,16 @@ def test_a_part_failing_at_the_end_is_reported_and_the_outputs_are_still_written
     assert summary["robots"]["solo"]["failures"] == ["finish: MemoryError: Unable to allocate 41.0 GiB"]
     assert summary["failures"] == ["map exports: OSError: No space left on device"]
     assert (out / "trajectories" / "solo_est.tum").exists() and (out / "summary.json").exists()
+
+
+def test_the_team_s_steps_may_use_every_core_and_the_caller_s_setting_is_restored(tmp_path, monkeypatch):
+    import os
+
+    from dslam.core.parallel import current_threads
+    from dslam.team import Team
+
+    seen = []
+    original = Team.run
+    monkeypatch.setattr(Team, "run", lambda self, *a: seen.append(current_threads()) or original(self, *a))
+    Pipeline(load_config(_config(tmp_path)), tmp_path / "out").run()
+    assert seen == [os.cpu_count() or 1] and current_threads() == 1

@@ -2,8 +2,9 @@ import numpy as np
 import pytest
 
 from dslam.core.geometry import se2_to_T
+from dslam.place.phase import block_mean
 from dslam.place.radon import radon_operator, sinogram
-from dslam.place.ring import Ring, RingParams, _poses, block_mean, phase_correlate, transform_image
+from dslam.place.ring import Ring, RingParams, _poses
 from tests.helpers import box_scene, grid_seen_from
 
 SCENE = box_scene(1)
@@ -35,17 +36,6 @@ def test_a_rotated_and_shifted_submap_matches_itself(seed):
     est, quality = RING.verify(query, MAP, yaw_mod_pi[0])
     err_yaw = np.rad2deg(abs((est[2] - yaw + np.pi) % (2 * np.pi) - np.pi))
     assert err_yaw < 3.0 and np.hypot(est[0] - x, est[1] - y) < 1.5 and quality > 0.5
-
-
-def test_block_means_keep_the_image_centre():
-    img = np.arange(36, dtype=np.float32).reshape(6, 6)
-    assert np.allclose(block_mean(img, 2), [[3.5, 5.5, 7.5], [15.5, 17.5, 19.5], [27.5, 29.5, 31.5]])
-    assert block_mean(np.ones((7, 9), np.float32), 2).shape == (3, 4)
-    # a shift of 4 fine pixels is one of 2 coarse ones
-    a = np.zeros((40, 40), np.float32)
-    a[10:14, 22:30] = 1.0
-    (tx, ty), _ = phase_correlate(block_mean(transform_image(a, 0.0, 4.0, -6.0), 2), block_mean(a, 2))
-    assert np.allclose([tx, ty], [2.0, -3.0], atol=0.2)
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -91,6 +81,23 @@ def test_only_matches_near_the_threshold_at_their_coarse_pose_are_refined(monkey
     assert refined == [1] and np.allclose(pose, ring.relative_poses(query, [MAP], [yaw_q])[0][0], atol=1e-6)
 
 
+def test_the_coarse_gate_spares_unrelated_matches_the_full_resolution_test(monkeypatch):
+    scored = []
+    gated, open_ = Ring(), Ring(RingParams(coarse_gate=None))
+    for ring in (gated, open_):
+        original = ring.aligned_score
+        monkeypatch.setattr(ring, "aligned_score", lambda *a, o=original: scored.append(1) or o(*a))
+    other = gated.describe(grid_seen_from(box_scene(11), np.eye(4)))
+    query = gated.describe(grid_seen_from(SCENE, se2_to_T(2.0, -1.0, 0.4)))
+    _, (yaw_o,) = gated.correlate(other, MAP.spectrum_fft[:, None])
+    _, (yaw_q,) = gated.correlate(query, MAP.spectrum_fft[:, None])
+    assert gated.candidate_poses(other, [MAP], [yaw_o], 0.3) == [None] and scored == []  # coarse test alone
+    assert open_.candidate_poses(other, [MAP], [yaw_o], 0.3) == [None] and scored == [1]  # full-res test
+    # the true match passes the gate and is posed as without it
+    np.testing.assert_allclose(gated.candidate_poses(query, [MAP], [yaw_q], 0.3)[0],
+                               open_.candidate_poses(query, [MAP], [yaw_q], 0.3)[0])
+
+
 def test_unrelated_places_do_not_match():
     scores, qualities = [], []
     for seed in range(10, 16):
@@ -99,15 +106,6 @@ def test_unrelated_places_do_not_match():
         scores.append(s[0])
         qualities.append(RING.verify(other, MAP, yaw[0])[1])
     assert max(scores) < 0.9 and max(qualities) < 0.3  # below the detector's thresholds
-
-
-def test_phase_correlation_and_image_transform_agree():
-    img = np.zeros((64, 64), np.float32)
-    img[20:30, 35:40] = 1.0
-    img[40:44, 10:25] = 0.5
-    moved = transform_image(img, 0.0, 6.0, -4.0)
-    (tx, ty), peak = phase_correlate(moved, img)
-    assert np.allclose([tx, ty], [6.0, -4.0], atol=0.2) and peak > 0.5
 
 
 def test_one_batch_of_targets_gives_each_target_s_own_relative_pose():
@@ -124,17 +122,10 @@ def test_one_batch_of_targets_gives_each_target_s_own_relative_pose():
         assert peak == pytest.approx(one_peak, abs=1e-6)
 
 
-def test_the_spectrum_of_a_flipped_image_is_the_conjugate_times_the_phase_ramp():
-    from dslam.place.ring import flip_phase, padded_fft
-
-    img = np.random.default_rng(3).random((2, 12, 9)).astype(np.float32)  # a stack, not square
-    np.testing.assert_allclose(padded_fft(img[:, ::-1, ::-1]), flip_phase((12, 9)) * np.conj(padded_fft(img)),
-                               atol=1e-4)
-
-
 def test_a_query_turned_by_more_than_half_a_turn_is_resolved_by_the_flipped_branch():
     for yaw in (2.5, -2.0):  # yaw mod pi alone would be off by pi
         query = RING.describe(grid_seen_from(SCENE, se2_to_T(1.5, -1.0, yaw)))
         (x, y, found), _ = RING.relative_pose(query, MAP, yaw % np.pi)
         assert abs((found - yaw + np.pi) % (2 * np.pi) - np.pi) < np.radians(3)
         assert np.hypot(x - 1.5, y + 1.0) < 1.5
+

@@ -32,6 +32,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from dslam.core.geometry import inv, transform_points
+from dslam.core.parallel import thread_map
 from dslam.mapping.rangeimage import RangeImage, RangeImageParams
 
 
@@ -95,11 +96,13 @@ class MotionFilter:
         cloud = kf.cloud[tested]
         free = np.zeros(len(tested), np.int32)
         occupied = np.zeros(len(tested), np.int32)
-        for s in self._scans:
-            gap = abs(s.index - kf.frame_index)
-            if gap < self.p.min_gap_frames or gap > self.p.window_frames:
-                continue
-            f, o = s.image.evidence(transform_points(inv(s.T_odom_lidar) @ kf.T_odom_lidar, cloud))
+        scans = [s for s in self._scans
+                 if self.p.min_gap_frames <= abs(s.index - kf.frame_index) <= self.p.window_frames]
+        # the scans' tests are independent: on the caller's threads (dslam.core.parallel), summed in order
+        def evidence(s: _Scan):
+            return s.image.evidence(transform_points(inv(s.T_odom_lidar) @ kf.T_odom_lidar, cloud))
+
+        for f, o in thread_map(evidence, scans):
             free += f
             occupied += o
         kf.dynamic = np.zeros(len(kf.cloud), bool)

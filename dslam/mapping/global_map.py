@@ -25,7 +25,7 @@ import numpy as np
 import open3d as o3d
 from pydantic import BaseModel, ConfigDict, Field
 
-from dslam.core.geometry import rotation_angle, transform_points
+from dslam.core.geometry import transform_points
 
 AnchorKey = tuple[str, int]  # (robot, keyframe id)
 CM_LIMIT_M = 327.0  # int16 centimetres hold a point this far from its keyframe
@@ -107,22 +107,26 @@ class GlobalMap:
         self.retransformed += 1
 
     def set_poses(self, poses: dict[AnchorKey, np.ndarray]) -> int:
-        """Move anchors to new poses; returns how many were re-transformed."""
+        """Move anchors to new poses; returns how many were re-transformed. The move of every placed
+        anchor is tested in one batch (its rigid relative transform, by translation and angle)."""
         t0 = time.perf_counter()
-        n = 0
-        for key, T in poses.items():
-            a = self.anchors.get(key)
-            if a is None or T is None:
-                continue
-            if a.T_shared_kf is not None:
-                d = np.linalg.inv(a.T_shared_kf) @ T
-                if np.linalg.norm(d[:3, 3]) <= self.p.move_tolerance_m and \
-                        rotation_angle(d[:3, :3]) <= self.p.move_tolerance_rad:
-                    continue
-            self._place(a, T)
-            n += 1
+        todo = [(a, T) for key, T in poses.items()
+                if (a := self.anchors.get(key)) is not None and T is not None]
+        placed = [k for k, (a, _) in enumerate(todo) if a.T_shared_kf is not None]
+        moved = np.ones(len(todo), bool)
+        if placed:
+            A = np.stack([todo[k][0].T_shared_kf for k in placed])
+            B = np.stack([np.asarray(todo[k][1], float) for k in placed])
+            Ra_t = np.swapaxes(A[:, :3, :3], 1, 2)
+            dt = np.einsum("nij,nj->ni", Ra_t, B[:, :3, 3] - A[:, :3, 3])
+            cos = (np.einsum("nij,nji->n", Ra_t, B[:, :3, :3]) - 1.0) / 2.0  # trace of Ra^T Rb
+            moved[placed] = ((np.linalg.norm(dt, axis=1) > self.p.move_tolerance_m)
+                             | (np.arccos(np.clip(cos, -1.0, 1.0)) > self.p.move_tolerance_rad))
+        for (a, T), m in zip(todo, moved):
+            if m:
+                self._place(a, T)
         self.update_ms.append(1000 * (time.perf_counter() - t0))
-        return n
+        return int(moved.sum())
 
     def placed(self) -> list[tuple[AnchorKey, Anchor]]:
         return [(k, a) for k, a in self.anchors.items() if a.T_shared_kf is not None]

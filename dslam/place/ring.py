@@ -19,14 +19,20 @@ pose of the query keyframe in the map keyframe's frame, in SE(2) (x, y in metres
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import lru_cache
 
 import numpy as np
-import scipy.fft
 from pydantic import BaseModel, ConfigDict, Field
-from scipy.ndimage import affine_transform
 
 from dslam.grids.heightgrid import HeightGrid
+from dslam.place.phase import (
+    aligned,
+    block_mean,
+    correlate_spectra,
+    flip_phase,
+    padded_fft,
+    rotate_image,
+    whiten,
+)
 from dslam.place.radon import sinogram
 
 
@@ -40,6 +46,8 @@ class RingParams(BaseModel):
                                     "full resolution), refine the plausible ones; 1: all at full resolution")
     coarse_slack: float = Field(0.1, ge=0, le=1, description="a coarse match is refined only if its images "
                                 "aligned at the coarse pose correlate within this much of the threshold")
+    coarse_gate: float | None = Field(0.25, ge=-1, le=1, description="before that, its coarse images aligned "
+                                      "at the coarse pose must correlate by this much (None: no such gate)")
 
 
 @dataclass
@@ -152,9 +160,24 @@ class Ring:
             return [xyyaw for xyyaw, _ in self.relative_poses(query, targets, yaws_mod_pi)]
         coarse = _poses(query.coarse(f)[0], [t.coarse(f)[1] for t in targets], f * targets[0].cell_m,
                         yaws_mod_pi)
-        return [self.refine_pose(query, t, xyyaw)
-                if self.aligned_score(query, t, xyyaw) >= min_aligned - self.p.coarse_slack else None
+        return [self.refine_pose(query, t, xyyaw) if self._plausible(query, t, xyyaw, min_aligned) else None
                 for t, (xyyaw, _) in zip(targets, coarse)]
+
+    def _plausible(self, query: RingDescriptor, target: RingDescriptor, xyyaw: np.ndarray,
+                   min_aligned: float) -> bool:
+        """Whether a match posed at the coarse ``xyyaw`` is worth refining: its coarse images aligned there
+        correlate by ``coarse_gate`` (4 times fewer pixels to move), then its full-resolution images by
+        ``min_aligned - coarse_slack``. Smoothed images correlate higher: on the demo's 14,400 matches
+        (r0's keyframes against r1's submaps and back, ``realism: kitti``) the full-resolution score was
+        about 0.71 times the coarse one less 0.08, no match the full-resolution test kept scored below
+        0.31 coarse, and none that was then verified below 0.42; the gate at 0.25 (a margin below 0.31)
+        drops 61 % of the matches at a quarter of the cost and keeps every one that test keeps."""
+        f, gate = self.p.coarse_translation, self.p.coarse_gate
+        if gate is not None:
+            (qi, _), (ti, _) = query.coarse(f), target.coarse(f)
+            if aligned(qi, ti, xyyaw, f * target.cell_m) < gate:
+                return False
+        return self.aligned_score(query, target, xyyaw) >= min_aligned - self.p.coarse_slack
 
     def refine_pose(self, query: RingDescriptor, target: RingDescriptor, xyyaw: np.ndarray) -> np.ndarray:
         """The full-resolution translation of the query at the yaw of ``xyyaw``: what
@@ -176,13 +199,7 @@ class Ring:
         The spectral score is blind to translation, so keyframes along one street score alike; after
         alignment their overlap, and this score, falls with the distance between them.
         """
-        moved = transform_image(query.image, xyyaw[2], xyyaw[0] / target.cell_m, xyyaw[1] / target.cell_m)
-        valid = (moved > 0) | (target.image > 0)
-        a, b = moved[valid], target.image[valid]
-        if a.size < 10:
-            return 0.0
-        a, b = a - a.mean(), b - b.mean()
-        return float(a @ b / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-12))
+        return aligned(query.image, target.image, xyyaw, target.cell_m)
 
 
 def _wrap(a: float) -> float:
@@ -210,85 +227,3 @@ def _poses(query_image: np.ndarray, target_ffts: list[np.ndarray], cell_m: float
         yaw = _wrap(yaw + (np.pi if j >= m else 0.0))
         out.append((np.array([tx * cell_m, ty * cell_m, yaw]), float(peaks[j])))
     return out
-
-
-def block_mean(img: np.ndarray, factor: int) -> np.ndarray:
-    """Means of ``factor`` x ``factor`` blocks (an image whose side is not a multiple loses its last
-    rows and columns, and then its centre moves). Where ``factor`` divides both sides the coarse image
-    keeps the centre, about which images are turned: a coarse pixel spans ``factor`` fine ones."""
-    n0, n1 = (img.shape[0] // factor) * factor, (img.shape[1] // factor) * factor
-    return img[:n0, :n1].reshape(n0 // factor, factor, n1 // factor, factor).mean(axis=(1, 3))
-
-
-def rotate_image(img: np.ndarray, yaw: float) -> np.ndarray:
-    """Content at p (x along columns, y along rows, about the centre) moves to R(yaw) p."""
-    return transform_image(img, yaw, 0.0, 0.0)
-
-
-def transform_image(img: np.ndarray, yaw: float, tx: float, ty: float) -> np.ndarray:
-    """Content at p moves to R(yaw) p + (tx, ty) (pixels; x along columns, y along rows, about the centre)."""
-    n = img.shape[0]
-    c = np.array([n / 2 - 0.5, n / 2 - 0.5])
-    cs, sn = np.cos(yaw), np.sin(yaw)
-    # affine_transform maps output (row, col) to input (row, col): input = M @ output + offset, with
-    # input_xy = R(-yaw) (output_xy - t); written in (row, col) order:
-    M = np.array([[cs, -sn], [sn, cs]])
-    t_rc = np.array([ty, tx])
-    offset = c - M @ (c + t_rc)
-    return affine_transform(img, M, offset=offset, order=1, mode="constant", cval=0.0)
-
-
-def padded_fft(img: np.ndarray) -> np.ndarray:
-    """2D real FFT over the last two axes, zero-padded to twice the size (no wrap-around in correlation).
-    Threads: the caller's ``scipy.fft.set_workers`` (one by default; the in-process team uses every core,
-    a networked robot's back half one, beside its odometry)."""
-    n0, n1 = img.shape[-2:]
-    return scipy.fft.rfft2(img, (2 * n0, 2 * n1), axes=(-2, -1))
-
-
-@lru_cache(maxsize=8)
-def flip_phase(shape: tuple[int, int]) -> np.ndarray:
-    """The phase ramp P with padded_fft(x[::-1, ::-1]) = P conj(padded_fft(x)) for a real image x of
-    ``shape`` (both axes flipped within the image, then zero-padded):
-    exp(-2 pi i sum_a k_a (n_a - 1) / N_a)."""
-    (n0, n1), (N0, N1) = shape, (2 * shape[0], 2 * shape[1])
-    k0, k1 = np.arange(N0)[:, None], np.arange(N1 // 2 + 1)[None, :]
-    return np.exp(-2j * np.pi * (k0 * (n0 - 1) / N0 + k1 * (n1 - 1) / N1)).astype(np.complex64)
-
-
-def whiten(F: np.ndarray) -> np.ndarray:
-    """A spectrum at unit magnitude (phase only), so that the product of two is their normalised
-    cross-power spectrum: F_a conj(F_b) / |F_a conj(F_b)| = W_a conj(W_b)."""
-    return F / np.maximum(np.abs(F), 1e-9)
-
-
-def phase_correlate(a: np.ndarray, b: np.ndarray) -> tuple[tuple[float, float], float]:
-    """Shift (x, y) in pixels that moves image ``b`` onto ``a`` (a(p) ~ b(p - s)), and the peak value."""
-    shifts, peaks = correlate_spectra(whiten(padded_fft(a))[None], whiten(padded_fft(b))[None], a.shape)
-    return (float(shifts[0, 0]), float(shifts[0, 1])), float(peaks[0])
-
-
-def correlate_spectra(Wa: np.ndarray, Wb: np.ndarray,
-                      shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """Phase correlation of whitened padded spectra (:func:`whiten`; stacks that broadcast to (..., M,
-    rows, cols)) of images of ``shape``: shifts (..., M, 2) (x, y) in pixels, refined to sub-pixel by a
-    parabola along each axis, and peaks (..., M)."""
-    pad = (2 * shape[0], 2 * shape[1])
-    lead = np.broadcast_shapes(Wa.shape, Wb.shape)[:-2]
-    r = scipy.fft.irfft2(Wa * np.conj(Wb), pad, axes=(-2, -1)).reshape(-1, *pad)  # (M, 2 n0, 2 n1)
-    m = len(r)
-    flat = r.reshape(m, -1).argmax(axis=1)
-    iy, ix = np.unravel_index(flat, pad)
-    rows = np.arange(m)
-    peaks = r[rows, iy, ix]
-
-    def sub(cm, c0, cp, i):  # parabolic sub-pixel refinement along one axis
-        d = cm - 2 * c0 + cp
-        safe = np.where(np.abs(d) > 1e-12, d, 1.0)
-        return i + np.where(np.abs(d) > 1e-12, 0.5 * (cm - cp) / safe, 0.0)
-
-    fy = sub(r[rows, (iy - 1) % pad[0], ix], peaks, r[rows, (iy + 1) % pad[0], ix], iy)
-    fx = sub(r[rows, iy, (ix - 1) % pad[1]], peaks, r[rows, iy, (ix + 1) % pad[1]], ix)
-    fy = np.where(fy > pad[0] / 2, fy - pad[0], fy)
-    fx = np.where(fx > pad[1] / 2, fx - pad[1], fx)
-    return np.stack([fx, fy], axis=1).astype(float).reshape(*lead, 2), peaks.astype(float).reshape(lead)
