@@ -21,7 +21,8 @@ RUNS = ROOT / "results" / "experiments"
 # 4: the sliding window's global pass (backend.sliding_window.global_pass, issue 16).
 # 5: loop noise from the measured residuals (backend.*.loop_sigmas, issue 16).
 # 6: the rendering's separable rays (issue 15): scans change by float rounding.
-CACHE_EPOCH = 6
+# 7: dynamic points by cluster (mapping.motion_filter.cluster_m; occupied_weight 1, issue 15).
+CACHE_EPOCH = 7
 
 
 @dataclass

@@ -114,12 +114,18 @@ they left. The map's median distance to the truth is 1.42 / 1.25 m (2.29 / 1.55 
 the trajectory's error. [dynamic_removal.md](#dynamic_removalmd) runs the frame-to-frame filter
 alone with ground-truth poses. Before this issue's occupancy rule (`--set
 mapping.motion_filter.occupied_weight=0`) it removed 1.31 % of the static points and 86.7 % of the dynamic
-ones, most of the static ones returns from inside tree crowns (12 % of them). A point now stays unless
-the scans that saw its place free outnumber half of those that saw it occupied (a leaf in a crown: some
-beams pass through gaps, more return from around it): 0.87 % and 84.0 %, with 0.11 % of the points on a
-surface and 8.6 % of the crowns' removed. Every setting trades one goal against the other: weight 1
-gives 0.74 % and 79.5 %, three votes (`min_votes=3`) 0.62 % and 77.1 %, a margin of 1.5 m 1.07 % and
-84.2 %. A third of the dynamic points at 40-50 m escape, where no beam returns from behind a car.
+ones, most of the static ones returns from inside tree crowns (12 % of them). With the occupancy rule a
+point stays unless the scans that saw its place free outnumber `occupied_weight` times those that saw it
+occupied (a leaf in a crown: some beams pass through gaps, more return from around it): at 0.5, 0.87 %
+and 84.0 %. Every setting of a point's own vote trades one goal against
+the other: weight 1 gives 0.74 % and 79.5 %, three votes (`min_votes=3`) 0.62 % and 77.1 %, a margin of
+1.5 m 1.07 % and 84.2 %. Objects as a whole move the trade: the tested points split into clusters of
+touching 0.5 m voxels, and a cluster half dynamic is dynamic whole (the roof of a car with sky behind
+it, a side seen at grazing incidence go with the car); with weight 1 (the default now) that gives 0.83 %
+and 88.9 % here, with 0.15 % of the points on a surface and 7.5 % of the crowns' removed, and 0.84 % and
+88.3 % on frames 100-400 (weight 0.5 alone: 0.85 % and 86.9 % there). The figures of
+the demo's map above are from before the clusters. What escapes is mostly far cars with no free-space
+evidence at all (a third of the dynamic points at 40-50 m).
 
 [Repeatability](#repeatabilitymd) is now on `kitti`: 12 robot runs, mean joint ATE 0.475 m, variance
 0.042, 95 % CI [0.345, 0.605], beside the paper's 0.550 m [0.440, 0.660] on real KITTI-08; under

@@ -9,11 +9,11 @@ from dslam.mapping.rangeimage import RangeImage, RangeImageParams, _pixels
 from tests.helpers import box_mesh, scan_meshes, street_scene
 
 
-def _drive(frames=40):
+def _drive(frames=40, params: MotionFilterParams | None = None):
     """Sensor drives +x at 1 m a frame past a parked car (which hides part of the wall at first); a car
     comes the other way at 1.5 m a frame in the other lane."""
     static = street_scene() + [box_mesh((14, 8, -1.0), (4.5, 2.0, 1.6))]  # the parked car
-    sel, mf, done = KeyframeSelector(), MotionFilter(MotionFilterParams()), []
+    sel, mf, done = KeyframeSelector(), MotionFilter(params or MotionFilterParams()), []
     for i in range(frames):
         T = make_T(np.eye(3), np.array([float(i), 0.0, 0.0]))
         car = box_mesh((45 - 1.5 * i, 4.0, -0.75), (4.5, 2.0, 1.5))  # 0.25 m clear of the road
@@ -30,10 +30,20 @@ def test_the_moving_car_is_removed_and_static_surfaces_kept():
     lab = np.concatenate([k.labels for k in kfs])
     dyn = np.concatenate([k.dynamic for k in kfs])
     assert (lab == 1).sum() > 100
-    # 90 % here: the car's roof seen from 25-45 m has sky behind it, and beams without a return are no
-    # evidence of free space (range_image.no_return_m: null), so those roof points stay
-    assert dyn[lab == 1].mean() >= 0.85
+    assert dyn[lab == 1].mean() >= 0.97
     assert dyn[lab == 0].mean() < 0.005
+
+
+def test_the_points_of_a_car_without_evidence_of_their_own_go_with_the_car():
+    """The car's roof seen from 25-45 m has sky behind it, and beams without a return are no evidence of
+    free space (range_image.no_return_m: null): alone, those roof points stay (90 % of the car removed);
+    the cluster they touch is mostly dynamic, so they go with it."""
+    alone = _drive(params=MotionFilterParams(cluster_m=None))
+    lab = np.concatenate([k.labels for k in alone])
+    dyn = np.concatenate([k.dynamic for k in alone])
+    clustered = np.concatenate([k.dynamic for k in _drive()])
+    assert dyn[lab == 1].mean() < 0.93 and clustered[lab == 1].mean() > dyn[lab == 1].mean() + 0.05
+    assert clustered[lab == 0].sum() == dyn[lab == 0].sum()  # no static point more
 
 
 def test_a_newly_visible_wall_is_not_called_dynamic():

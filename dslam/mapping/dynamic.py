@@ -12,10 +12,17 @@ ground (within ``min_height_m`` above the keyframe's local ground) are never cal
 grazing angles neighbouring beams of the ground legitimately return from much farther; (3) a scan whose
 return lies at the point (within the margin) saw its place occupied, and a point stays unless the scans
 that saw its place free outnumber ``occupied_weight`` times those (a leaf inside a tree crown: some beams
-pass its place through a gap, more return from around it). On simulated KITTI-08 under ``realism:
-kitti`` (``experiments/dynamic_removal.py``, ground-truth poses) the weight traded static against
-dynamic removal as 0: 1.31 % / 86.7 %, 0.5: 0.87 % / 84.0 %, 1: 0.74 % / 79.5 %; 0.5 is the least
-dynamic removal lost for static removal within 1 %.
+pass its place through a gap, more return from around it).
+
+A point's own evidence misses parts of a car (a roof with sky behind it, a side seen at grazing
+incidence), so the tested points are split into clusters of touching ``cluster_m`` voxels
+(:mod:`dslam.mapping.clusters`, objects standing clear of the untested ground) and a cluster with
+``cluster_share`` of its points dynamic is dynamic as a whole. On simulated KITTI-08 under ``realism:
+kitti`` (ground-truth poses; frames 1000-1300 | 100-400, static / dynamic removed) the occupied weight
+alone traded as 0.5: 0.87 / 84.0 % | 0.85 / 86.9 %, 1: 0.74 / 79.5 %; with clusters of 0.5 m at a share
+of 0.5, weight 1 gives 0.83 / 88.9 % | 0.84 / 88.3 %: more dynamic points removed with fewer static ones.
+Clearing the flags of clusters mostly static (the opposite vote) halved dynamic removal on frames
+100-400, where passing cars touch parked ones, and is not done.
 
 Scans within ``window_frames`` before and after the keyframe are used, one every ``stride_frames``; a
 consecutive scan (the paper's choice) moves a car by about 1 m at 10 Hz, comparable to the margins, so
@@ -33,6 +40,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from dslam.core.geometry import inv, transform_points
 from dslam.core.parallel import thread_map
+from dslam.mapping.clusters import promote_by_cluster
 from dslam.mapping.rangeimage import RangeImage, RangeImageParams
 
 
@@ -43,8 +51,12 @@ class MotionFilterParams(BaseModel):
     stride_frames: int = Field(2, ge=1)
     min_gap_frames: int = Field(2, ge=1, description="scans this close to the keyframe's own are skipped")
     min_votes: int = Field(1, ge=1, description="scans that must see a point's place free")
-    occupied_weight: float = Field(0.5, ge=0, description="a point is dynamic only if more scans saw its "
+    occupied_weight: float = Field(1.0, ge=0, description="a point is dynamic only if more scans saw its "
                                    "place free than this times the scans that saw it occupied (0: any free)")
+    cluster_m: float | None = Field(0.5, gt=0, description="voxels of the clusters (objects) a keyframe's "
+                                    "tested points are split into (None: no clusters)")
+    cluster_share: float = Field(0.5, gt=0, le=1, description="a cluster with this share of its points "
+                                 "dynamic is dynamic as a whole")
     min_height_m: float = Field(0.3, ge=0)
     range_image: RangeImageParams = RangeImageParams()
 
@@ -105,6 +117,9 @@ class MotionFilter:
         for f, o in thread_map(evidence, scans):
             free += f
             occupied += o
+        flags = (free >= self.p.min_votes) & (free > self.p.occupied_weight * occupied)
+        if self.p.cluster_m is not None:
+            flags = promote_by_cluster(cloud, flags, self.p.cluster_m, self.p.cluster_share)
         kf.dynamic = np.zeros(len(kf.cloud), bool)
-        kf.dynamic[tested] = (free >= self.p.min_votes) & (free > self.p.occupied_weight * occupied)
+        kf.dynamic[tested] = flags
         return kf
