@@ -123,8 +123,10 @@ the other: weight 1 gives 0.74 % and 79.5 %, three votes (`min_votes=3`) 0.62 % 
 touching 0.5 m voxels, and a cluster half dynamic is dynamic whole (the roof of a car with sky behind
 it, a side seen at grazing incidence go with the car); with weight 1 (the default now) that gives 0.83 %
 and 88.9 % here, with 0.15 % of the points on a surface and 7.5 % of the crowns' removed, and 0.84 % and
-88.3 % on frames 100-400 (weight 0.5 alone: 0.85 % and 86.9 % there). The figures of
-the demo's map above are from before the clusters. What escapes is mostly far cars with no free-space
+88.3 % on frames 100-400 (weight 0.5 alone: 0.85 % and 86.9 % there); parked cars that a passing car
+touches pay for it (0.8 % of their points removed instead of 0.2-0.3 %). The figures of the demo's map
+above are from before the clusters; the demo with them (c46b75d) removed 89.0 / 89.8 % of the dynamic
+points and 1.09 / 0.97 % of the static ones (86.6 / 86.5 % and 1.12 / 1.03 % at 68623d0). What escapes is mostly far cars with no free-space
 evidence at all (a third of the dynamic points at 40-50 m).
 
 [Repeatability](#repeatabilitymd) is now on `kitti`: 12 robot runs, mean joint ATE 0.475 m, variance

@@ -1,3 +1,5 @@
+import multiprocessing
+import os
 import threading
 
 import pytest
@@ -15,10 +17,18 @@ def test_parts_run_on_several_threads_and_come_back_in_order():
     assert thread_map(work, range(50)) == [x * x for x in range(50)]
     assert seen == {threading.current_thread().name}  # one thread by default: inline
     seen.clear()
+    both = threading.Barrier(2, timeout=10)  # the first two parts can only pass it side by side
+
+    def meet(x):
+        if x < 2:
+            both.wait()
+        return work(x)
+
     with threads(2):
         assert current_threads() == 2
-        assert thread_map(work, range(50)) == [x * x for x in range(50)]
-    assert all(name.startswith("dslam-part") for name in seen) and current_threads() == 1
+        assert thread_map(meet, range(50)) == [x * x for x in range(50)]
+    assert len(seen) == 2 and all(name.startswith("dslam-part") for name in seen)
+    assert current_threads() == 1
 
 
 def test_a_worker_runs_its_own_parts_inline_and_errors_reach_the_caller():
@@ -39,9 +49,39 @@ def test_a_worker_runs_its_own_parts_inline_and_errors_reach_the_caller():
 
 def test_thread_counts():
     with threads(-1):
-        assert current_threads() >= 1
+        assert current_threads() == len(os.sched_getaffinity(0))
     for bad in (0, -2):
         with pytest.raises(ValueError, match="threads"):
             with threads(bad):
                 pass
 
+
+
+def _in_child(results):
+    with threads(2):
+        results.put(thread_map(lambda x: x + 1, range(4)))
+
+
+def test_a_forked_child_makes_its_own_pool():
+    """A process pool's worker forked after the parent used its pool: the inherited pool's threads do not
+    exist there, and waiting on them would hang."""
+    fork = multiprocessing.get_context("fork")
+    with threads(2):
+        thread_map(lambda x: x, range(4))  # the parent's pool, with its threads started
+    results = fork.Queue()
+    child = fork.Process(target=_in_child, args=(results,))
+    child.start()
+    child.join(timeout=30)
+    hung = child.is_alive()
+    if hung:
+        child.kill()
+    assert not hung and results.get(timeout=5) == [1, 2, 3, 4]
+
+
+def test_threads_cannot_be_set_inside_a_worker():
+    def nested(_):
+        with threads(2):
+            return 0
+
+    with threads(2), pytest.raises(RuntimeError, match="worker thread"):
+        thread_map(nested, range(2))

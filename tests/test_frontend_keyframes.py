@@ -53,4 +53,6 @@ def test_the_voxel_filter_gives_open3d_s_points_and_first_labels():
 def test_the_voxel_order_is_the_stable_sort_of_the_keys():
     key = np.random.default_rng(4).integers(0, 50, 5000)  # many points a voxel
     assert np.array_equal(_stable_order(key, 50), np.argsort(key, kind="stable"))
-    assert np.array_equal(_stable_order(key, 2**60), np.argsort(key, kind="stable"))  # no room: merge sort
+    big = np.random.default_rng(5).integers(0, 2**60, 5000)  # key * n + index would overflow int64
+    big[::2] = big[1::2]  # ties, whose order only a stable sort keeps
+    assert np.array_equal(_stable_order(big, 2**60), np.argsort(big, kind="stable"))

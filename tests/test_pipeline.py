@@ -87,4 +87,4 @@ def test_the_team_s_steps_may_use_every_core_and_the_caller_s_setting_is_restore
     original = Team.run
     monkeypatch.setattr(Team, "run", lambda self, *a: seen.append(current_threads()) or original(self, *a))
     Pipeline(load_config(_config(tmp_path)), tmp_path / "out").run()
-    assert seen == [os.cpu_count() or 1] and current_threads() == 1
+    assert seen == [len(os.sched_getaffinity(0))] and current_threads() == 1

@@ -83,7 +83,7 @@ def test_only_matches_near_the_threshold_at_their_coarse_pose_are_refined(monkey
 
 def test_the_coarse_gate_spares_unrelated_matches_the_full_resolution_test(monkeypatch):
     scored = []
-    gated, open_ = Ring(), Ring(RingParams(coarse_gate=None))
+    gated, open_ = Ring(), Ring(RingParams(coarse_gate_margin=None))
     for ring in (gated, open_):
         original = ring.aligned_score
         monkeypatch.setattr(ring, "aligned_score", lambda *a, o=original: scored.append(1) or o(*a))
@@ -96,6 +96,10 @@ def test_the_coarse_gate_spares_unrelated_matches_the_full_resolution_test(monke
     # the true match passes the gate and is posed as without it
     np.testing.assert_allclose(gated.candidate_poses(query, [MAP], [yaw_q], 0.3)[0],
                                open_.candidate_poses(query, [MAP], [yaw_q], 0.3)[0])
+    # its coarse images aligned at the coarse pose (in coarse pixels of 2 m) correlate by 0.75: posed in
+    # fine pixels they would be 1.5-3 m off and fall short
+    strict = Ring(RingParams(coarse_gate_margin=0.55))  # 0.3 - 0.1 + 0.55
+    assert strict.candidate_poses(query, [MAP], [yaw_q], 0.3)[0] is not None
 
 
 def test_unrelated_places_do_not_match():

@@ -25,9 +25,30 @@ from typing import TypeVar
 T = TypeVar("T")
 R = TypeVar("R")
 
+_PREFIX = "dslam-part"
 _local = threading.local()
 _pools: dict[int, ThreadPoolExecutor] = {}
 _pools_lock = threading.Lock()
+
+
+def _forget_pools() -> None:
+    """In a forked child (a process pool's worker): the parent's pool threads do not exist there, so a
+    pool inherited would wait on them forever; the child makes its own."""
+    global _pools_lock
+    _pools.clear()
+    _pools_lock = threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_pools)
+
+
+def _cores() -> int:
+    """Cores this process may run on (its affinity where the system says, else all)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
 
 
 def current_threads() -> int:
@@ -37,11 +58,15 @@ def current_threads() -> int:
 
 @contextmanager
 def threads(n: int) -> Iterator[None]:
-    """Within the block, :func:`thread_map` in this thread uses ``n`` threads (-1: one a core)."""
+    """Within the block, :func:`thread_map` in this thread uses ``n`` threads (-1: one a core the process
+    may use). Not in a worker thread: its parts would wait on the pool it is part of."""
     if n == 0 or n < -1:
         raise ValueError(f"threads must be -1 (one a core) or at least 1, not {n}")
+    if threading.current_thread().name.startswith(_PREFIX):
+        raise RuntimeError("threads() inside a worker thread of dslam.core.parallel: its parts would wait "
+                           "on its own pool")
     previous = current_threads()
-    _local.threads = (os.cpu_count() or 1) if n == -1 else n
+    _local.threads = _cores() if n == -1 else n
     try:
         yield
     finally:
@@ -51,7 +76,7 @@ def threads(n: int) -> Iterator[None]:
 def _pool(n: int) -> ThreadPoolExecutor:
     with _pools_lock:
         if n not in _pools:
-            _pools[n] = ThreadPoolExecutor(n, thread_name_prefix="dslam-part")
+            _pools[n] = ThreadPoolExecutor(n, thread_name_prefix=_PREFIX)
         return _pools[n]
 
 

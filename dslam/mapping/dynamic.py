@@ -19,8 +19,10 @@ incidence), so the tested points are split into clusters of touching ``cluster_m
 (:mod:`dslam.mapping.clusters`, objects standing clear of the untested ground) and a cluster with
 ``cluster_share`` of its points dynamic is dynamic as a whole. On simulated KITTI-08 under ``realism:
 kitti`` (ground-truth poses; frames 1000-1300 | 100-400, static / dynamic removed) the occupied weight
-alone traded as 0.5: 0.87 / 84.0 % | 0.85 / 86.9 %, 1: 0.74 / 79.5 %; with clusters of 0.5 m at a share
-of 0.5, weight 1 gives 0.83 / 88.9 % | 0.84 / 88.3 %: more dynamic points removed with fewer static ones.
+alone gave at 0.5: 0.87 / 84.0 % | 0.85 / 86.9 % (1: 0.74 / 79.5 % on the first); with clusters of 0.5 m
+at a share of 0.5, weight 1 gives 0.83 / 88.9 % | 0.84 / 88.3 %: more dynamic points removed with fewer
+static ones in all, though more of the parked cars a passing car touches (0.2-0.3 -> 0.8 % of their
+points on the first window).
 Clearing the flags of clusters mostly static (the opposite vote) halved dynamic removal on frames
 100-400, where passing cars touch parked ones, and is not done.
 

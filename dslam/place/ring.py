@@ -46,8 +46,9 @@ class RingParams(BaseModel):
                                     "full resolution), refine the plausible ones; 1: all at full resolution")
     coarse_slack: float = Field(0.1, ge=0, le=1, description="a coarse match is refined only if its images "
                                 "aligned at the coarse pose correlate within this much of the threshold")
-    coarse_gate: float | None = Field(0.25, ge=-1, le=1, description="before that, its coarse images aligned "
-                                      "at the coarse pose must correlate by this much (None: no such gate)")
+    coarse_gate_margin: float | None = Field(0.05, ge=-1, le=1, description="before that, its coarse images "
+                                             "aligned at the coarse pose must correlate by that threshold "
+                                             "plus this (coarse images correlate higher; None: no such test)")
 
 
 @dataclass
@@ -165,19 +166,20 @@ class Ring:
 
     def _plausible(self, query: RingDescriptor, target: RingDescriptor, xyyaw: np.ndarray,
                    min_aligned: float) -> bool:
-        """Whether a match posed at the coarse ``xyyaw`` is worth refining: its coarse images aligned there
-        correlate by ``coarse_gate`` (4 times fewer pixels to move), then its full-resolution images by
-        ``min_aligned - coarse_slack``. Smoothed images correlate higher: on the demo's 14,400 matches
-        (r0's keyframes against r1's submaps and back, ``realism: kitti``) the full-resolution score was
-        about 0.71 times the coarse one less 0.08, no match the full-resolution test kept scored below
-        0.31 coarse, and none that was then verified below 0.42; the gate at 0.25 (a margin below 0.31)
-        drops 61 % of the matches at a quarter of the cost and keeps every one that test keeps."""
-        f, gate = self.p.coarse_translation, self.p.coarse_gate
-        if gate is not None:
+        """Whether a match posed at the coarse ``xyyaw`` is worth refining: its full-resolution images
+        aligned there correlate by ``min_aligned - coarse_slack``; first, its coarse images (4 times fewer
+        pixels to move) by that plus ``coarse_gate_margin``. Smoothed images correlate higher: on the
+        demo's 14,400 matches (r0's keyframes against r1's submaps and back, ``realism: kitti``,
+        ``min_aligned`` 0.3, coarsening 2) the full-resolution score was about 0.71 times the coarse one
+        less 0.08, no match the full-resolution test kept (0.2) scored below 0.31 coarse, and none that was
+        then verified below 0.42; the coarse test at 0.25 (a margin below 0.31) drops 61 % of the matches
+        and keeps every one the full-resolution test keeps."""
+        f, threshold = self.p.coarse_translation, min_aligned - self.p.coarse_slack
+        if self.p.coarse_gate_margin is not None:
             (qi, _), (ti, _) = query.coarse(f), target.coarse(f)
-            if aligned(qi, ti, xyyaw, f * target.cell_m) < gate:
+            if aligned(qi, ti, xyyaw, f * target.cell_m) < threshold + self.p.coarse_gate_margin:
                 return False
-        return self.aligned_score(query, target, xyyaw) >= min_aligned - self.p.coarse_slack
+        return self.aligned_score(query, target, xyyaw) >= threshold
 
     def refine_pose(self, query: RingDescriptor, target: RingDescriptor, xyyaw: np.ndarray) -> np.ndarray:
         """The full-resolution translation of the query at the yaw of ``xyyaw``: what
