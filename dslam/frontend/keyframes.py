@@ -45,10 +45,13 @@ def voxel_downsample(points: np.ndarray, voxel_m: float, labels: np.ndarray | No
     if len(points) == 0:
         return points, labels
     points = np.asarray(points, float)
-    k = np.floor((points - points.min(axis=0)) / voxel_m).astype(np.int64)
-    dims = k.max(axis=0) + 1
-    key = (k[:, 0] * dims[1] + k[:, 1]) * dims[2] + k[:, 2]
-    order = _stable_order(key, int(dims[0]) * int(dims[1]) * int(dims[2]))
+    # voxel indices per axis, on the coordinates as contiguous rows (the (N, 3) columns' reductions are
+    # strided: 3 times slower for a scan), the same numbers
+    rows = np.ascontiguousarray(points.T)
+    kx, ky, kz = (np.floor((row - row.min()) / voxel_m).astype(np.int64) for row in rows)
+    dims = [int(k.max()) + 1 for k in (kx, ky, kz)]
+    key = (kx * dims[1] + ky) * dims[2] + kz
+    order = _stable_order(key, dims[0] * dims[1] * dims[2])
     ks = key[order]
     starts = np.flatnonzero(np.r_[True, ks[1:] != ks[:-1]])
     counts = np.diff(np.r_[starts, len(ks)])
