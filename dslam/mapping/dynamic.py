@@ -22,9 +22,8 @@ kitti`` (ground-truth poses; frames 1000-1300 | 100-400, static / dynamic remove
 alone gave at 0.5: 0.87 / 84.0 % | 0.85 / 86.9 % (1: 0.74 / 79.5 % on the first); with clusters of 0.5 m
 at a share of 0.5, weight 1 gives 0.83 / 88.9 % | 0.84 / 88.3 %: more dynamic points removed with fewer
 static ones in all, though more of the parked cars a passing car touches (0.2-0.3 -> 0.8 % of their
-points on the first window).
-Clearing the flags of clusters mostly static (the opposite vote) halved dynamic removal on frames
-100-400, where passing cars touch parked ones, and is not done.
+points on the first window). Clearing the flags of clusters mostly static (the opposite vote) halved
+dynamic removal on frames 100-400, where passing cars touch parked ones, and is not done.
 
 Scans within ``window_frames`` before and after the keyframe are used, one every ``stride_frames``; a
 consecutive scan (the paper's choice) moves a car by about 1 m at 10 Hz, comparable to the margins, so
