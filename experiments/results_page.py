@@ -259,7 +259,11 @@ verified candidate.
   56 loops between robots and 12 own, none false. Side by side in one run (both `dslam run
   configs/kitti08_2robots.yaml`, `--set loops.ring.coarse_translation=1` or `2`, sharing the cores) the
   coarse-first step found the same 56 + 12 loops and ATE to the millimetre, verify 38.5 -> 17.0 ms a query
-  (median) and the loops stage 60.2 -> 38.1 s (r0) and 65.2 -> 40.0 s (r1). The global map holds 10.8 /
+  (median) and the loops stage 60.2 -> 38.1 s (r0) and 65.2 -> 40.0 s (r1). At 3c9505b (RING's coarse
+  matches tested on their coarse images first, the keyframe voxel filter 2.1 times faster, the map's
+  anchor moves in one batch, a keyframe's dynamic-point tests on two threads; `make demo` alone): 1.37x /
+  1.28x, loops 22.0 / 23.5 s (verify 11.7 ms a query), mapping 11.6 / 18.3 s (with the clusters),
+  keyframes and submaps 5.2 / 8.2 s; the same 56 + 12 loops and ATE. The global map holds 10.8 /
   13.1 bytes a point (26.9 / 18.9 MB per km). In a networked robot the back half runs beside the odometry, so a scan's pose waits on
   none of it: [bench_latency.md](#bench_latencymd) (pose p99 1.09 / 1.00x KISS-ICP alone, 1.16 / 1.40x
   with the back half inline).
