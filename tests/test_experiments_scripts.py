@@ -248,3 +248,20 @@ def test_an_identical_run_of_another_experiment_is_linked_and_a_stale_link_taken
     other = common.Condition("sw_25d", cfg, ["backend.kind=sliding_window"])
     assert common.cached(other, b) is None and common.reuse(other, b) is None
     assert not (b / "sw_25d").exists() and (a / "demo" / "summary.json").exists()  # theirs untouched
+
+
+def test_coarse_gate_reads_a_run_s_grids(tmp_path):
+    import coarse_gate
+
+    from dslam.config.loader import load_config
+    from dslam.pipeline import Pipeline
+
+    run = tmp_path / "run"
+    Pipeline(load_config(_tiny_config(tmp_path), TINY[1::2] + ["eval.plot=false"]), run).run()
+    coarse_gate.main(["--run", str(run), "--out", str(tmp_path / "res")])
+    text = (tmp_path / "res" / "coarse_gate.md").read_text()
+    assert "| matches the coarse test drops |" in text
+    n = int(text.split(" matches of ")[0].rsplit("\n", 1)[-1])
+    assert n > 0 and "choosing the same match" in text
+    with pytest.raises(SystemExit, match="no loop grids"):
+        coarse_gate.main(["--run", str(run), "--robot", "r9", "--out", str(tmp_path / "res")])

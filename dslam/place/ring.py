@@ -173,7 +173,7 @@ class Ring:
         ``min_aligned`` 0.3, coarsening 2) the full-resolution score was about 0.71 times the coarse one
         less 0.08, no match the full-resolution test kept (0.2) scored below 0.31 coarse, and none that was
         then verified below 0.42; the coarse test at 0.25 (a margin below 0.31) drops 61 % of the matches
-        and keeps every one the full-resolution test keeps."""
+        and keeps every one the full-resolution test keeps (``experiments/coarse_gate.py``)."""
         f, threshold = self.p.coarse_translation, min_aligned - self.p.coarse_slack
         if self.p.coarse_gate_margin is not None:
             (qi, _), (ti, _) = query.coarse(f), target.coarse(f)
