@@ -24,7 +24,6 @@ from common import RESULTS, command_line, publish  # noqa: E402
 
 from dslam.loops.detector import LoopParams, best_match  # noqa: E402
 from dslam.place.database import DescriptorDB  # noqa: E402
-from dslam.place.phase import aligned  # noqa: E402
 from dslam.place.ring import Ring, _poses  # noqa: E402
 from dslam.results import read_run  # noqa: E402
 
@@ -41,8 +40,8 @@ def scores(ring: Ring, params: LoopParams, queries: list, db: DescriptorDB) -> n
                         [m.yaw for m in matches])
         for t, (xyyaw, _) in zip(targets, coarse):
             verified = ring.aligned_score(q, t, ring.refine_pose(q, t, xyyaw)) >= params.min_aligned
-            rows.append((aligned(q.coarse(f)[0], t.coarse(f)[0], xyyaw, f * t.cell_m),
-                         ring.aligned_score(q, t, xyyaw), float(verified)))
+            rows.append((ring.coarse_aligned_score(q, t, xyyaw), ring.aligned_score(q, t, xyyaw),
+                         float(verified)))
     return np.array(rows)
 
 

@@ -117,10 +117,9 @@ class GlobalMap:
         if placed:
             A = np.stack([todo[k][0].T_shared_kf for k in placed])
             B = np.stack([np.asarray(todo[k][1], float) for k in placed])
-            Ra_t = np.swapaxes(A[:, :3, :3], 1, 2)
-            dt = np.einsum("nij,nj->ni", Ra_t, B[:, :3, 3] - A[:, :3, 3])
-            cos = (np.einsum("nij,nji->n", Ra_t, B[:, :3, :3]) - 1.0) / 2.0  # trace of Ra^T Rb
-            moved[placed] = ((np.linalg.norm(dt, axis=1) > self.p.move_tolerance_m)
+            # the relative transform inv(A) B: its translation Ra^T (tb - ta) is as long as tb - ta
+            cos = (np.einsum("nji,nji->n", A[:, :3, :3], B[:, :3, :3]) - 1.0) / 2.0  # trace of Ra^T Rb
+            moved[placed] = ((np.linalg.norm(B[:, :3, 3] - A[:, :3, 3], axis=1) > self.p.move_tolerance_m)
                              | (np.arccos(np.clip(cos, -1.0, 1.0)) > self.p.move_tolerance_rad))
         for (a, T), m in zip(todo, moved):
             if m:

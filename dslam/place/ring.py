@@ -174,12 +174,17 @@ class Ring:
         less 0.08, no match the full-resolution test kept (0.2) scored below 0.31 coarse, and none that was
         then verified below 0.42; the coarse test at 0.25 (a margin below 0.31) drops 61 % of the matches
         and keeps every one the full-resolution test keeps (``experiments/coarse_gate.py``)."""
-        f, threshold = self.p.coarse_translation, min_aligned - self.p.coarse_slack
-        if self.p.coarse_gate_margin is not None:
-            (qi, _), (ti, _) = query.coarse(f), target.coarse(f)
-            if aligned(qi, ti, xyyaw, f * target.cell_m) < threshold + self.p.coarse_gate_margin:
-                return False
+        threshold = min_aligned - self.p.coarse_slack
+        if self.p.coarse_gate_margin is not None and \
+                self.coarse_aligned_score(query, target, xyyaw) < threshold + self.p.coarse_gate_margin:
+            return False
         return self.aligned_score(query, target, xyyaw) >= threshold
+
+    def coarse_aligned_score(self, query: RingDescriptor, target: RingDescriptor, xyyaw: np.ndarray) -> float:
+        """:meth:`aligned_score` on the images ``coarse_translation`` times coarser (pixels of that many
+        cells)."""
+        f = self.p.coarse_translation
+        return aligned(query.coarse(f)[0], target.coarse(f)[0], xyyaw, f * target.cell_m)
 
     def refine_pose(self, query: RingDescriptor, target: RingDescriptor, xyyaw: np.ndarray) -> np.ndarray:
         """The full-resolution translation of the query at the yaw of ``xyyaw``: what
