@@ -1,7 +1,16 @@
 import numpy as np
 
-from dslam.sim.effects_render import _rotate_columns
-from dslam.sim.lidar import DYNAMIC, Lidar, Overlay, column_turns, laser_units, make_scene, ray_directions
+from dslam.sim.effects_render import _column_points, _rotate_columns
+from dslam.sim.lidar import (
+    DYNAMIC,
+    Lidar,
+    Overlay,
+    column_turns,
+    laser_units,
+    make_scene,
+    pack_rays,
+    ray_directions,
+)
 from dslam.sim.params import SensorParams
 from dslam.sim.primitives import MeshBuilder
 
@@ -37,13 +46,24 @@ def test_rays_are_each_lasers_direction_turned_by_its_column():
     R = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w),
                   2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w),
                   2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1).reshape(36, 3, 3)
+    turned = _rotate_columns(R @ turns, units.astype(np.float32))
+    assert turned.dtype == np.float32 and np.allclose(turned, np.einsum("akj,baj->bak", R, table), atol=1e-6)
     scale, shift = rng.uniform(1, 80, (8, 36)), rng.normal(size=(36, 3))
-    expected = scale[..., None] * np.einsum("akj,baj->bak", R, table) + shift[None]
-    got = _rotate_columns(R @ turns, units.astype(np.float32), scale.astype(np.float32), shift)
-    assert got.dtype == np.float32 and np.allclose(got, expected, atol=1e-4)
-    out = np.zeros((8, 36, 3), np.float32)
-    assert _rotate_columns(R @ turns, units.astype(np.float32), out=out) is out
-    assert np.allclose(out, np.einsum("akj,baj->bak", R, table), atol=1e-6)
+    expected = (scale[..., None] * np.einsum("akj,baj->bak", R, table) + shift[None]).reshape(-1, 3)
+    picked = np.array([0, 5, 36, 100, 287])  # ray b * 36 + a
+    got = _column_points(R @ turns, units.astype(np.float32), scale.astype(np.float32), shift, picked)
+    assert got.dtype == np.float64 and got.shape == (5, 3) and np.allclose(got, expected[picked], atol=1e-4)
+
+
+def test_rays_are_packed_with_their_column_s_origin():
+    rng = np.random.default_rng(4)
+    origins, directions = rng.normal(size=(36, 3)), rng.normal(size=(8, 36, 3))
+    rays = pack_rays(origins, directions)
+    assert rays.dtype == np.float32 and rays.shape == (8 * 36, 6) and rays.flags.c_contiguous
+    assert np.allclose(rays[:, 3:], directions.reshape(-1, 3))
+    assert np.allclose(rays[:, :3], np.tile(origins, (8, 1)))
+    one = pack_rays(origins[:1], directions.reshape(-1, 3))  # one origin for every ray
+    assert np.allclose(one[:, :3], origins[0]) and np.allclose(one[:, 3:], rays[:, 3:])
 
 
 def test_a_sensor_s_laser_directions_turned_by_each_column_are_its_ray_tables():

@@ -84,6 +84,20 @@ def column_turns(p: SensorParams) -> np.ndarray:
     return out
 
 
+def pack_rays(origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """(N, 6) float32 rays as the ray caster reads them, from (A, 3) origins (one per column, or one for
+    all) and (N, 3) or (B, A, 3) directions, ray ``b * A + a`` starting at origin ``a``. Copied as 12-byte
+    records: numpy moves a row of three floats into a strided half row three to four times slower."""
+    triple = np.dtype((np.void, 12))
+    d = np.ascontiguousarray(directions, np.float32).reshape(-1, 3)
+    o = np.ascontiguousarray(origins, np.float32).reshape(-1, 3)
+    rays = np.empty((len(d), 6), np.float32)
+    halves = rays.view(triple)  # (N, 2): origin, direction
+    halves[:, 1] = d.view(triple)[:, 0]
+    halves[:, 0].reshape(-1, len(o))[...] = o.view(triple)[:, 0]
+    return rays
+
+
 def make_scene(vertices: np.ndarray, triangles: np.ndarray) -> o3d.t.geometry.RaycastingScene:
     """An open3d ray-casting scene of one triangle soup."""
     scene = o3d.t.geometry.RaycastingScene()
@@ -139,11 +153,10 @@ class Lidar:
         worker threads spin after a call and halve the speed of the ray caster's own threads."""
         R = T_world_sensor[:3, :3].astype(np.float32)
         d = self.directions
-        rays = np.empty((len(d), 6), np.float32)
-        rays[:, :3] = T_world_sensor[:3, 3]
+        world = np.empty((3, len(d)), np.float32)
         for k in range(3):
-            rays[:, 3 + k] = d[:, 0] * R[k, 0] + d[:, 1] * R[k, 1] + d[:, 2] * R[k, 2]
-        return rays
+            world[k] = d[:, 0] * R[k, 0] + d[:, 1] * R[k, 1] + d[:, 2] * R[k, 2]
+        return pack_rays(T_world_sensor[None, :3, 3], world.T)
 
     def rays_near(self, T_world_sensor: np.ndarray, centres_world: np.ndarray, radius_m: float) -> np.ndarray:
         """Indices of the rays that pass within ``radius_m`` of any of the (K, 3) world points.
@@ -157,19 +170,20 @@ class Lidar:
         half = np.arcsin(np.clip(radius_m / np.maximum(dist, 1e-6), 0.0, 1.0))
         az = np.arctan2(c[:, 1], c[:, 0])
         el = np.arcsin(np.clip(c[:, 2] / np.maximum(dist, 1e-6), -1.0, 1.0))
-        beam_el = beam_elevations(p)
-        step = 2.0 * np.pi / p.azimuth_steps
-        near = np.zeros(p.beams * p.azimuth_steps, bool)  # a mask, not np.unique: ten times cheaper here
-        for a, e, h in zip(az, el, half):
-            beams = np.flatnonzero(np.abs(beam_el - e) <= h + 1e-3)
-            if len(beams) == 0:
-                continue
-            if h >= np.pi / 2 - 1e-6:
-                cols = np.arange(p.azimuth_steps)
-            else:
-                cols = np.arange(int(np.floor((a - h) / step)),
-                                 int(np.ceil((a + h) / step)) + 1) % p.azimuth_steps
-            near[(beams[:, None] * p.azimuth_steps + cols[None, :]).ravel()] = True
+        A = p.azimuth_steps
+        step = 2.0 * np.pi / A
+        # the beams within reach of each sphere: one run of beams, as the elevations are in order
+        within = np.abs(beam_elevations(p)[None] - el[:, None]) <= half[:, None] + 1e-3  # (K, B)
+        first, last = within.argmax(axis=1), p.beams - within[:, ::-1].argmax(axis=1)
+        c0 = np.floor((az - half) / step).astype(int)
+        width = np.ceil((az + half) / step).astype(int) + 1 - c0
+        width[(half >= np.pi / 2 - 1e-6) | (width > A)] = A  # the sphere holds the sensor, or wraps around
+        c0 %= A
+        near = np.zeros((p.beams, A), bool)  # a mask, not np.unique: ten times cheaper here
+        for k in np.flatnonzero(within.any(axis=1)):  # a rectangle of the grid, split where it wraps
+            rows, c, w = near[first[k] : last[k]], c0[k], width[k]
+            rows[:, c : c + w] = True
+            rows[:, : max(0, c + w - A)] = True
         return np.flatnonzero(near)
 
     def render(

@@ -111,7 +111,13 @@ def laser_offsets(c: Calibration, beams: int, seed: int) -> tuple[np.ndarray, np
 def incidence_sigma(r: np.ndarray, cos_inc: np.ndarray, divergence_mrad: float) -> np.ndarray:
     """Range noise (m, 1 sigma) of the footprint's depth spread at incidence ``acos(cos_inc)``."""
     c = np.clip(cos_inc, 1e-3, 1.0)
-    return r * (divergence_mrad * 1e-3) * np.sqrt(1.0 - c * c) / c / np.sqrt(12.0)
+    spread = c * c  # in place where it can be: the same sums, fewer arrays
+    np.subtract(1.0, spread, out=spread)
+    np.sqrt(spread, out=spread)
+    sigma = r * (divergence_mrad * 1e-3)
+    sigma *= spread
+    sigma /= c
+    return sigma / np.sqrt(12.0)
 
 
 def backscatter(cos_inc: np.ndarray, roughness_rad: float) -> np.ndarray:
@@ -122,7 +128,10 @@ def backscatter(cos_inc: np.ndarray, roughness_rad: float) -> np.ndarray:
     a, b = 1.0 - 0.5 * s2 / (s2 + 0.33), 0.45 * s2 / (s2 + 0.09)
     if b == 0.0:
         return c
-    return c + (b / a) * (1.0 - c * c)  # over its value at normal incidence (a), which the datasheet rates
+    out = c * c  # c + (b / a) (1 - c^2), over its value at normal incidence (a), which the datasheet rates
+    np.subtract(1.0, out, out=out)
+    out *= b / a
+    return np.add(c, out, out=out)
 
 
 def return_probability(r: np.ndarray, cos_inc: np.ndarray, reflectance: np.ndarray, specular: np.ndarray,
@@ -131,13 +140,18 @@ def return_probability(r: np.ndarray, cos_inc: np.ndarray, reflectance: np.ndarr
     ``reflectance * cos(theta) / r^2`` for diffuse surfaces, near-normal incidence only for glass."""
     prob = np.ones(len(r), np.float32)
     if p.detection_level is not None:  # in float32, as the ranges: twice as fast on 120k beams
-        rr = np.maximum(r, np.float32(1e-3))
-        power = np.maximum(reflectance * backscatter(cos_inc, p.roughness_rad), np.float32(1e-12))
-        ratio = np.float32(p.detection_level) * (rr * rr) / power  # detection level over the return
-        prob = 1.0 / (1.0 + _power(ratio, p.detection_steepness))
-    if specular.any():
-        glass_ok = cos_inc >= np.cos(np.deg2rad(p.glass_max_incidence_deg))
-        prob = np.where(specular, prob * glass_ok, prob)
+        power = backscatter(cos_inc, p.roughness_rad) * reflectance  # in place where it can be
+        np.maximum(power, np.float32(1e-12), out=power)
+        ratio = np.maximum(r, np.float32(1e-3))  # detection level over the return
+        ratio *= ratio
+        ratio = np.float32(p.detection_level) * ratio
+        ratio /= power
+        prob = _power(ratio, p.detection_steepness)
+        prob += 1.0
+        prob = np.divide(1.0, prob, out=prob)
+    glass = np.flatnonzero(specular)
+    if len(glass):  # returns near normal incidence only
+        prob[glass] *= cos_inc[glass] >= np.cos(np.deg2rad(p.glass_max_incidence_deg))
     return prob
 
 
@@ -168,16 +182,19 @@ def mix_edges(ranges: np.ndarray, beams: int, divergence_mrad: float, azimuth_st
     for each, the ray whose surface its range lies nearer (so it can take that surface's label); and how
     far (m, along the beam) it lies from that nearer surface."""
     grid = ranges.reshape(beams, azimuth_steps).copy()
-    right = np.roll(grid, -1, axis=1)
+    gap = np.empty_like(grid)  # to the column on the right (the last column's right is the first)
     with np.errstate(invalid="ignore"):  # no hit on either side: inf - inf
-        gap = np.abs(grid - right)
+        np.subtract(grid[:, :-1], grid[:, 1:], out=gap[:, :-1])
+        np.subtract(grid[:, -1], grid[:, 0], out=gap[:, -1])
+        np.abs(gap, out=gap)
         edges = np.flatnonzero((gap > min_gap_m) & np.isfinite(gap))
     p_mix = min(1.0, divergence_mrad * 1e-3 / (2.0 * np.pi / azimuth_steps))
     rows, cols = np.divmod(edges[rng.random(len(edges)) < p_mix], azimuth_steps)  # a draw per edge only
     w = rng.random(len(rows))
-    mixed = w * grid[rows, cols] + (1.0 - w) * right[rows, cols]
+    right_cols = (cols + 1) % azimuth_steps
+    mixed = w * grid[rows, cols] + (1.0 - w) * grid[rows, right_cols]
     take_right = rng.random(len(rows)) < 0.5
-    left_ray, right_ray = rows * azimuth_steps + cols, rows * azimuth_steps + (cols + 1) % azimuth_steps
+    left_ray, right_ray = rows * azimuth_steps + cols, rows * azimuth_steps + right_cols
     mixed_ray = np.where(take_right, right_ray, left_ray)
     grid.ravel()[mixed_ray] = mixed
     apart = np.minimum(w, 1.0 - w) * gap[rows, cols]

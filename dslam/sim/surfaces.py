@@ -44,6 +44,7 @@ PROPERTIES: dict[Surface, tuple[float, bool, float]] = {
     Surface.HEDGE: (0.80, False, 0.3),
 }
 CAR_PAINTS = (Surface.CAR_DARK, Surface.CAR_MID, Surface.CAR_LIGHT)
+_TABLE = np.array([PROPERTIES[Surface(k)] for k in range(len(Surface))], float)  # a row per kind
 
 
 @dataclass(frozen=True)
@@ -56,10 +57,9 @@ class Surfaces:
 
     @classmethod
     def of(cls, kinds: np.ndarray) -> Surfaces:
-        table = np.array([PROPERTIES[Surface(k)] for k in range(len(Surface))], float)
         kinds = np.asarray(kinds, np.int64)
-        return cls(table[kinds, 0].astype(np.float32), table[kinds, 1] > 0,
-                   table[kinds, 2].astype(np.float32))
+        rows = _TABLE[kinds]
+        return cls(rows[:, 0].astype(np.float32), rows[:, 1] > 0, rows[:, 2].astype(np.float32))
 
     @classmethod
     def uniform(cls, n: int, kind: Surface) -> Surfaces:
