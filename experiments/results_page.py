@@ -268,11 +268,16 @@ verified candidate.
   none of it: [bench_latency.md](#bench_latencymd) (pose p99 1.09 / 1.00x KISS-ICP alone, 1.16 / 1.40x
   with the back half inline).
 - **Rendering speed** (issue 15's goal: 40 scans/s with traffic; `python experiments/bench_sim.py`,
-  [bench_sim.md](results/bench_sim.md), at 0d34fc8): under `kitti` 30.5 scans/s median with traffic
-  (32.8 ms a scan), 34.4 without; under `ideal` 47.8 and 55.3. The cast is 43 % of a `kitti` scan and
-  holds the GIL, so it cannot overlap the rest in a thread. Computing the rolling sweep's rays as each
-  laser's direction turned by its column brought the median from 35.1 to 30.8 ms (6a16a98 against
-  9d26e3d, three runs of 200 scans each, alternating).
+  [bench_sim.md](results/bench_sim.md), at 5ffab5f): under `kitti` 40.0 scans/s median with traffic
+  (25.0 ms a scan), 41.7 without; under `ideal` 52.5 and 56.4. The machine's speed moves by 5-10 %
+  between runs, so the change is measured side by side: whole frames of the two trees rendered in one
+  process, alternating, 400 scans each (at 5ffab5f against f35ee63, the same scans bit for bit): `kitti`
+  26.20 against 28.39 ms with traffic (0.92x), 24.44 against 26.43 ms without; `ideal` 0.99x. In three
+  alternating runs of the benchmark the new tree gave 40.0, 39.5 and 36.9 scans/s, the old one 36.0,
+  36.3 and 36.9. So the goal is met on a quiet machine and not with margin. The cast is 47 % of a `kitti`
+  scan and holds the GIL, so it cannot overlap the rest in a thread. Computing the rolling sweep's rays
+  as each laser's direction turned by its column brought the median from 35.1 to 30.8 ms (6a16a98
+  against 9d26e3d, three runs of 200 scans each, alternating).
 - **The effects one at a time on 08** (issue 15's rows that were missing; runs at 0d34fc8 in two calls of
   `python experiments/realism.py --workers 2 --sequences 08 --effects "NAME,..." --set
   odometry.registration.max_num_threads=1`, the table by `--cached-only`:
