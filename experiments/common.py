@@ -22,7 +22,7 @@ RUNS = ROOT / "results" / "experiments"
 # 5: loop noise from the measured residuals (backend.*.loop_sigmas, issue 16).
 # 6: the rendering's separable rays (issue 15): scans change by float rounding.
 # 7: dynamic points by cluster (mapping.motion_filter.cluster_m; occupied_weight 1, issue 15).
-CACHE_EPOCH = 7
+CACHE_EPOCH = 8
 
 
 @dataclass

@@ -107,6 +107,35 @@ def test_a_place_seen_occupied_more_often_than_free_is_kept():
     assert decide(1.0, [30.0, 30.0, 20.0])  # free twice, occupied once: gone
 
 
+def test_far_points_are_also_tested_against_the_scans_of_the_wider_window():
+    """A point 40 m off (beyond ``far_m``) whose place the near window's scans cannot see gets its
+    evidence from a scan of the far window; near points are not tested against those scans, nor far
+    points against scans off the far stride; and the keyframe waits for the far window's end."""
+    from types import SimpleNamespace
+
+    def wall_y(y: float) -> np.ndarray:  # a wall across the +y axis
+        return _wall_at(y)[:, [1, 0, 2]]
+
+    scans = {2: [_wall_at(30.0), wall_y(38.0)],  # the near point seen free; the far one hidden
+             4: [_wall_at(15.0), wall_y(38.0)],  # both hidden
+             6: [_wall_at(20.0), wall_y(40.0)],  # both occupied: beyond the near window, off the far stride
+             8: [_wall_at(20.0), wall_y(60.0)]}  # the near point occupied, the far one free
+
+    def decide(far_m):
+        mf = MotionFilter(MotionFilterParams(window_frames=4, far_m=far_m, far_window_frames=8,
+                                             far_stride_frames=4, cluster_m=None))
+        kf = SimpleNamespace(frame_index=0, T_odom_lidar=np.eye(4),
+                             cloud=np.array([[20.0, 0.0, 0.0], [0.0, 40.0, 0.0]]), dynamic=None)
+        mf.add_keyframe(kf, np.ones(2))
+        decided = {i: mf.add_scan(i, np.eye(4), np.vstack(w)) for i, w in scans.items()}
+        return [i for i, d in decided.items() if d], kf.dynamic
+
+    at, dynamic = decide(far_m=30.0)
+    assert at == [8] and dynamic.tolist() == [True, True]
+    at, dynamic = decide(far_m=None)
+    assert at == [4] and dynamic.tolist() == [True, False]
+
+
 def test_pixels_are_the_spherical_angles_of_each_point():
     pts = np.random.default_rng(4).normal(0.0, 20.0, (5000, 3))
     p = RangeImageParams()

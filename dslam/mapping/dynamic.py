@@ -27,8 +27,14 @@ dynamic removal on frames 100-400, where passing cars touch parked ones, and is 
 
 Scans within ``window_frames`` before and after the keyframe are used, one every ``stride_frames``; a
 consecutive scan (the paper's choice) moves a car by about 1 m at 10 Hz, comparable to the margins, so
-a window of about a second gives clearer evidence. A keyframe is decided once the scans after it have
-arrived (``window_frames`` later), or at :meth:`MotionFilter.finish`.
+a window of about a second gives clearer evidence. Points beyond ``far_m`` (40 m) are also tested
+against the scans up to ``far_window_frames`` (40) away, one every ``far_stride_frames`` (4): a far car's
+background lies beyond the detection level, so its place is seen free only from nearer, seconds later.
+On the two windows (same scans, ground-truth poses) this took dynamic removal from 88.9 to 93.3 % and
+88.3 to 89.2 %, static removal from 0.83 to 0.85 % and 0.84 to 0.88 % (from 35 m: 93.5 / 0.88 % and
+89.3 / 0.90 %; the whole window at 40 frames, every fourth scan: 92.7 / 0.97 % on the first). A
+keyframe is decided once the scans after it have arrived (:attr:`MotionFilterParams.reach_frames`
+later), or at :meth:`MotionFilter.finish`.
 """
 
 from __future__ import annotations
@@ -59,7 +65,16 @@ class MotionFilterParams(BaseModel):
     cluster_share: float = Field(0.5, gt=0, le=1, description="a cluster with this share of its points "
                                  "dynamic is dynamic as a whole")
     min_height_m: float = Field(0.3, ge=0)
+    far_m: float | None = Field(40.0, gt=0, description="points farther than this from the keyframe's sensor "
+                                "are also tested against the scans up to far_window_frames (None: not)")
+    far_window_frames: int = Field(40, ge=1)
+    far_stride_frames: int = Field(4, ge=1)
     range_image: RangeImageParams = RangeImageParams()
+
+    @property
+    def reach_frames(self) -> int:
+        """How many frames after a keyframe the last scan it is tested against comes."""
+        return max(self.window_frames, self.far_window_frames if self.far_m is not None else 0)
 
 
 @dataclass
@@ -87,9 +102,9 @@ class MotionFilter:
     def add_scan(self, index: int, T_odom_lidar: np.ndarray, points: np.ndarray) -> list:
         if index % self.p.stride_frames == 0 and len(points):
             self._scans.append(_Scan(index, T_odom_lidar, RangeImage(points, self.p.range_image)))
-        while self._scans and self._scans[0].index < index - 2 * self.p.window_frames:
+        while self._scans and self._scans[0].index < index - 2 * self.p.reach_frames:
             self._scans.popleft()
-        ready = [q for q in self._pending if q.kf.frame_index + self.p.window_frames <= index]
+        ready = [q for q in self._pending if q.kf.frame_index + self.p.reach_frames <= index]
         return [self._decide(q) for q in ready]
 
     def add_keyframe(self, kf, heights: np.ndarray | None) -> None:
@@ -109,15 +124,23 @@ class MotionFilter:
         cloud = kf.cloud[tested]
         free = np.zeros(len(tested), np.int32)
         occupied = np.zeros(len(tested), np.int32)
-        scans = [s for s in self._scans
-                 if self.p.min_gap_frames <= abs(s.index - kf.frame_index) <= self.p.window_frames]
-        # the scans' tests are independent: on the caller's threads (dslam.core.parallel), summed in order
-        def evidence(s: _Scan):
-            return s.image.evidence(transform_points(inv(s.T_odom_lidar) @ kf.T_odom_lidar, cloud))
+        p, gap = self.p, [abs(s.index - kf.frame_index) for s in self._scans]
+        tests = [(s, slice(None)) for s, g in zip(self._scans, gap)
+                 if p.min_gap_frames <= g <= p.window_frames]
+        if p.far_m is not None:  # far points: the scans of a wider window too
+            far = np.flatnonzero(np.einsum("ij,ij->i", cloud, cloud) > p.far_m**2)
+            tests += [(s, far) for s, g in zip(self._scans, gap) if p.window_frames < g <= p.far_window_frames
+                      and s.index % p.far_stride_frames == 0 and len(far)]
 
-        for f, o in thread_map(evidence, scans):
-            free += f
-            occupied += o
+        # the scans' tests are independent: on the caller's threads (dslam.core.parallel), summed in order
+        def evidence(test):
+            s, rows = test
+            T_s_kf = inv(s.T_odom_lidar) @ kf.T_odom_lidar
+            return rows, s.image.evidence(transform_points(T_s_kf, cloud[rows]))
+
+        for rows, (f, o) in thread_map(evidence, tests):
+            free[rows] += f
+            occupied[rows] += o
         flags = (free >= self.p.min_votes) & (free > self.p.occupied_weight * occupied)
         if self.p.cluster_m is not None:
             flags = promote_by_cluster(cloud, flags, self.p.cluster_m, self.p.cluster_share)
