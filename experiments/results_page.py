@@ -126,8 +126,13 @@ and 88.9 % here, with 0.15 % of the points on a surface and 7.5 % of the crowns'
 88.3 % on frames 100-400 (weight 0.5 alone: 0.85 % and 86.9 % there); parked cars that a passing car
 touches pay for it (0.8 % of their points removed instead of 0.2-0.3 %). The figures of the demo's map
 above are from before the clusters; the demo with them (c46b75d) removed 89.0 / 89.8 % of the dynamic
-points and 1.09 / 0.97 % of the static ones (86.6 / 86.5 % and 1.12 / 1.03 % at 68623d0). What escapes is mostly far cars with no free-space
-evidence at all (a third of the dynamic points at 40-50 m).
+points and 1.09 / 0.97 % of the static ones (86.6 / 86.5 % and 1.12 / 1.03 % at 68623d0). What then
+escaped was mostly far cars with no free-space evidence at all (a third of the dynamic points at 40-50
+m): their places are seen free only from nearer, seconds later, so points beyond 40 m are now also tested
+against the scans up to 40 frames away (every fourth; `motion_filter.far_m`). Here that gives 0.85 %
+and 93.3 % (0.88 % and 89.2 % on frames 100-400), and on the demo's map (5e24378) 90.8 / 92.3 % of the
+dynamic points and 1.12 / 1.00 % of the static ones removed, with the same loops and trajectories
+([docs/map.md](../docs/map.md)). What escapes now is mostly near, where passing cars touch parked ones.
 
 [Repeatability](#repeatabilitymd) is now on `kitti`: 12 robot runs, mean joint ATE 0.475 m, variance
 0.042, 95 % CI [0.345, 0.605], beside the paper's 0.550 m [0.440, 0.660] on real KITTI-08; under
