@@ -121,7 +121,7 @@ and 84.0 %. Every setting of a point's own vote trades one goal against
 the other: weight 1 gives 0.74 % and 79.5 %, three votes (`min_votes=3`) 0.62 % and 77.1 %, a margin of
 1.5 m 1.07 % and 84.2 %. Objects as a whole move the trade: the tested points split into clusters of
 touching 0.5 m voxels, and a cluster half dynamic is dynamic whole (the roof of a car with sky behind
-it, a side seen at grazing incidence go with the car); with weight 1 (the default now) that gives 0.83 %
+it, a side seen at grazing incidence go with the car); with weight 1 (the default since) that gave 0.83 %
 and 88.9 % here, with 0.15 % of the points on a surface and 7.5 % of the crowns' removed, and 0.84 % and
 88.3 % on frames 100-400 (weight 0.5 alone: 0.85 % and 86.9 % there); parked cars that a passing car
 touches pay for it (0.8 % of their points removed instead of 0.2-0.3 %). The figures of the demo's map

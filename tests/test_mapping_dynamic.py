@@ -1,4 +1,7 @@
+from pathlib import Path
+
 import numpy as np
+import pytest
 
 from dslam.core.geometry import make_T
 from dslam.frontend.keyframes import KeyframeSelector
@@ -108,15 +111,16 @@ def test_a_place_seen_occupied_more_often_than_free_is_kept():
 
 
 def test_far_points_are_also_tested_against_the_scans_of_the_wider_window():
-    """A point 40 m off (beyond ``far_m``) whose place the near window's scans cannot see gets its
-    evidence from a scan of the far window; near points are not tested against those scans, nor far
-    points against scans off the far stride; and the keyframe waits for the far window's end."""
+    """A point 40 m off (beyond ``far_m``) gets evidence from the far window's scans, before and after the
+    keyframe; near points are not tested against those scans, nor far points against scans off the far
+    stride; and the keyframe waits for the far window's end."""
     from types import SimpleNamespace
 
     def wall_y(y: float) -> np.ndarray:  # a wall across the +y axis
         return _wall_at(y)[:, [1, 0, 2]]
 
-    scans = {2: [_wall_at(30.0), wall_y(38.0)],  # the near point seen free; the far one hidden
+    scans = {-8: [_wall_at(20.0), wall_y(60.0)],  # the near point occupied, the far one free
+             2: [_wall_at(30.0), wall_y(40.0)],  # the near point free, the far one occupied
              4: [_wall_at(15.0), wall_y(38.0)],  # both hidden
              6: [_wall_at(20.0), wall_y(40.0)],  # both occupied: beyond the near window, off the far stride
              8: [_wall_at(20.0), wall_y(60.0)]}  # the near point occupied, the far one free
@@ -126,14 +130,26 @@ def test_far_points_are_also_tested_against_the_scans_of_the_wider_window():
                                              far_stride_frames=4, cluster_m=None))
         kf = SimpleNamespace(frame_index=0, T_odom_lidar=np.eye(4),
                              cloud=np.array([[20.0, 0.0, 0.0], [0.0, 40.0, 0.0]]), dynamic=None)
+        decided = {-8: mf.add_scan(-8, np.eye(4), np.vstack(scans[-8]))}  # kept until the far window ends
         mf.add_keyframe(kf, np.ones(2))
-        decided = {i: mf.add_scan(i, np.eye(4), np.vstack(w)) for i, w in scans.items()}
+        decided |= {i: mf.add_scan(i, np.eye(4), np.vstack(w)) for i, w in scans.items() if i > 0}
         return [i for i, d in decided.items() if d], kf.dynamic
 
-    at, dynamic = decide(far_m=30.0)
+    at, dynamic = decide(far_m=30.0)  # near: free once; far: free twice (-8, 8), occupied once (2)
     assert at == [8] and dynamic.tolist() == [True, True]
-    at, dynamic = decide(far_m=None)
+    at, dynamic = decide(far_m=None)  # far: occupied once, never free
     assert at == [4] and dynamic.tolist() == [True, False]
+
+
+def test_a_far_window_that_does_not_reach_beyond_the_near_one_is_a_config_error():
+    from dslam.config import load_config
+    from dslam.core.errors import ConfigError
+
+    config = Path(__file__).resolve().parents[1] / "configs" / "kitti08_quick.yaml"
+    for bad in ("far_window_frames=20", "far_stride_frames=3"):
+        with pytest.raises(ConfigError, match=bad.split("=")[0]):
+            load_config(config, [f"mapping.motion_filter.{bad}"])
+    load_config(config, ["mapping.motion_filter.far_m=null", "mapping.motion_filter.far_window_frames=20"])
 
 
 def test_pixels_are_the_spherical_angles_of_each_point():

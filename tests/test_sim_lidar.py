@@ -121,3 +121,6 @@ def test_moving_box_is_labelled_dynamic_and_cone_selection_is_exact():
     all_rays = lidar.world_rays(T)
     hits = np.flatnonzero(np.isfinite(lidar._cast(dyn, all_rays)))
     assert set(hits) <= set(lidar.rays_near(T, centre, 3.5))
+    # a sphere about the sensor takes every ray, wherever its centre lies
+    overhead = T[:3, 3] + np.array([0.0, 0.0, 1.0])
+    assert len(lidar.rays_near(T, overhead[None], 3.5)) == len(all_rays)

@@ -43,7 +43,7 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from dslam.core.geometry import inv, transform_points
 from dslam.core.parallel import thread_map
@@ -70,6 +70,16 @@ class MotionFilterParams(BaseModel):
     far_window_frames: int = Field(40, ge=1)
     far_stride_frames: int = Field(4, ge=1)
     range_image: RangeImageParams = RangeImageParams()
+
+    @model_validator(mode="after")
+    def _far_window_beyond_the_near_one(self) -> MotionFilterParams:
+        if self.far_m is not None and self.far_window_frames <= self.window_frames:
+            raise ValueError(f"far_window_frames ({self.far_window_frames}) must exceed window_frames "
+                             f"({self.window_frames}) when far_m is set")
+        if self.far_m is not None and self.far_stride_frames % self.stride_frames:
+            raise ValueError(f"far_stride_frames ({self.far_stride_frames}) must be a multiple of "
+                             f"stride_frames ({self.stride_frames}), the scans kept")
+        return self
 
     @property
     def reach_frames(self) -> int:

@@ -123,11 +123,12 @@ class EffectsRenderer:
         stamps = np.zeros(0)
         if T_mid_col is not None:  # every point moved to the mid-sweep frame
             units = lid.units["corrected" if corrected else "reported"]
-            points = _column_points(T_mid_col[:, :3, :3] @ lid.turns, units, rng_hit.reshape(B, A),
-                                    T_mid_col[:, :3, 3], hit)
+            with np.errstate(invalid="ignore"):  # misses: inf times a zero direction component
+                points = _column_points(T_mid_col[:, :3, :3] @ lid.turns, units, rng_hit.reshape(B, A),
+                                        T_mid_col[:, :3, 3], hit)
         else:
-            directions = lid.corrected if corrected else lid.reported
-            points = (directions[hit] * rng_hit[hit, None]).astype(np.float64)
+            reported = lid.corrected if corrected else lid.reported
+            points = (reported[hit] * rng_hit[hit, None]).astype(np.float64)
             if p.effects.sweep.mode is SweepMode.RAW:
                 stamps = lid.fraction[hit % A]
         return hit, points, stamps

@@ -174,6 +174,7 @@ class Lidar:
         step = 2.0 * np.pi / A
         # the beams within reach of each sphere: one run of beams, as the elevations are in order
         within = np.abs(beam_elevations(p)[None] - el[:, None]) <= half[:, None] + 1e-3  # (K, B)
+        within[half >= np.pi / 2 - 1e-6] = True  # a sphere about the sensor: every beam, at any elevation
         first, last = within.argmax(axis=1), p.beams - within[:, ::-1].argmax(axis=1)
         c0 = np.floor((az - half) / step).astype(int)
         width = np.ceil((az + half) / step).astype(int) + 1 - c0
