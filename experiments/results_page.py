@@ -268,9 +268,10 @@ verified candidate.
   matches tested on their coarse images first, the keyframe voxel filter 2.1 times faster, the map's
   anchor moves in one batch, a keyframe's dynamic-point tests on two threads; `make demo` alone): 1.37x /
   1.28x, loops 22.0 / 23.5 s (verify 11.7 ms a query), mapping 11.6 / 18.3 s (with the clusters),
-  keyframes and submaps 5.2 / 8.2 s; the same 56 + 12 loops and ATE. The global map holds 10.8 /
-  13.1 bytes a point (26.9 / 18.9 MB per km). In a networked robot the back half runs beside the odometry, so a scan's pose waits on
-  none of it: [bench_latency.md](#bench_latencymd) (pose p99 1.09 / 1.00x KISS-ICP alone, 1.16 / 1.40x
+  keyframes and submaps 5.2 / 8.2 s; the same 56 + 12 loops and ATE. At 5e24378 (far points tested
+  against a wider window, issue 15): 1.39x / 1.29x, mapping 11.9 / 18.8 s. The global map holds 10.8 /
+  13.1 bytes a point (26.9 / 18.9 MB per km). In a networked robot the back half runs beside the
+  odometry, so a scan's pose waits on none of it: [bench_latency.md](#bench_latencymd) (pose p99 1.09 / 1.00x KISS-ICP alone, 1.16 / 1.40x
   with the back half inline).
 - **Rendering speed** (issue 15's goal: 40 scans/s with traffic; `python experiments/bench_sim.py`,
   [bench_sim.md](results/bench_sim.md), at 5ffab5f): under `kitti` 40.0 scans/s median with traffic
