@@ -46,3 +46,13 @@ def test_rotation_vector_is_scipys_at_every_angle(angle):
     axis = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
     R = Rotation.from_rotvec(angle * axis).as_matrix()
     assert np.allclose(rotation_vector(R), angle * axis, atol=1e-7)
+
+
+def test_a_transform_with_huge_entries_is_not_rigid_and_raises_no_warning():
+    import warnings
+
+    T = np.eye(4)
+    T[0, 0] = 1e200  # a hostile message's entry: its square overflows
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert not is_rigid(T)

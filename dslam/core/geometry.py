@@ -89,11 +89,12 @@ def is_rigid(T: np.ndarray, tol: float = 1e-4) -> bool:
     if T.shape != (4, 4) or not np.all(np.isfinite(T)):
         return False
     R = T[:3, :3]
-    return (
-        np.abs(R @ R.T - np.eye(3)).max() <= tol
-        and abs(np.linalg.det(R) - 1.0) < tol
-        and np.abs(T[3] - [0, 0, 0, 1]).max() <= tol
-    )
+    with np.errstate(over="ignore", invalid="ignore"):  # a hostile message's huge entries: not rigid
+        return (
+            np.abs(R @ R.T - np.eye(3)).max() <= tol
+            and abs(np.linalg.det(R) - 1.0) < tol
+            and np.abs(T[3] - [0, 0, 0, 1]).max() <= tol
+        )
 
 
 def orthonormalize(poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
