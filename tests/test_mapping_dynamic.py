@@ -162,6 +162,10 @@ def test_pixels_are_the_spherical_angles_of_each_point():
     assert np.array_equal(i, np.floor((el - p.elevation_deg[0]) / p.elevation_step_deg).astype(int))
     assert np.array_equal(j, np.floor(az / p.azimuth_step_deg).astype(int) % cols)
     assert (rows, cols) == (67, 900)
+    # at the seam: a hair below azimuth 0 rounds to 360 degrees, the first column; -0 and +0 alike
+    edge = np.array([[1.0, -1e-20, 0.0], [1.0, -0.0, 0.0], [1.0, 0.0, 0.0], [-1.0, -0.0, 0.0],
+                     [0.0, -1.0, 0.0]])
+    assert _pixels(edge, p)[1].tolist() == [0, 0, 0, 450, 675]
 
 
 def test_threads_change_nothing_in_the_flags():
