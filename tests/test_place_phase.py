@@ -1,6 +1,15 @@
 import numpy as np
 
-from dslam.place.phase import aligned, block_mean, flip_phase, padded_fft, phase_correlate, transform_image
+from dslam.place.phase import (
+    aligned,
+    aligned_many,
+    block_mean,
+    flip_phase,
+    padded_fft,
+    phase_correlate,
+    transform_image,
+    transform_images,
+)
 
 
 def test_block_means_keep_the_image_centre():
@@ -43,3 +52,38 @@ def test_the_spectrum_of_a_flipped_image_is_the_conjugate_times_the_phase_ramp()
     img = np.random.default_rng(3).random((2, 12, 9)).astype(np.float32)  # a stack, not square
     np.testing.assert_allclose(padded_fft(img[:, ::-1, ::-1]), flip_phase((12, 9)) * np.conj(padded_fft(img)),
                                atol=1e-4)
+
+
+def _scipy_move(img, yaw, tx, ty):
+    """The move as it was made before dslam's own warp: scipy's bilinear affine transform."""
+    from scipy.ndimage import affine_transform
+
+    n = img.shape[0]
+    c = np.array([n / 2 - 0.5, n / 2 - 0.5])
+    M = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
+    offset = c - M @ (c + np.array([ty, tx]))
+    return affine_transform(img, M, offset=offset, order=1, mode="constant", cval=0.0)
+
+
+def test_a_stack_of_moves_is_scipys_affine_transform_bit_for_bit():
+    rng = np.random.default_rng(7)
+    for n in (9, 50, 100):
+        img = rng.random((n, n)).astype(np.float32)
+        img[rng.random((n, n)) < 0.3] = 0.0
+        poses = np.c_[rng.uniform(-7, 7, 12), rng.uniform(-n, n, 12), rng.uniform(-n, n, 12)]
+        # right angles put source points exactly on the image's edge: the sums' order decides the side
+        poses[:4] = [[0.0, 0.0, 0.0], [np.pi / 2, 1.0, 0.0], [np.pi, 0.5, -2.0], [-np.pi / 2, 0.0, 3.0]]
+        moved = transform_images(img, poses)
+        assert moved.dtype == np.float32 and moved.shape == (12, n, n)
+        for k, p in enumerate(poses):
+            np.testing.assert_array_equal(moved[k], _scipy_move(img, *p))
+            np.testing.assert_array_equal(transform_image(img, *p), moved[k])
+
+
+def test_aligned_many_is_aligned_one_at_a_time():
+    rng = np.random.default_rng(8)
+    q = rng.random((40, 40)).astype(np.float32)
+    targets = [rng.random((40, 40)).astype(np.float32) for _ in range(5)]
+    poses = np.c_[rng.uniform(-4, 4, 5), rng.uniform(-4, 4, 5), rng.uniform(-3, 3, 5)]
+    many = aligned_many(q, targets, poses, 0.5)
+    assert many.tolist() == [aligned(q, t, p, 0.5) for t, p in zip(targets, poses)]

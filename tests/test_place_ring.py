@@ -82,11 +82,17 @@ def test_only_matches_near_the_threshold_at_their_coarse_pose_are_refined(monkey
 
 
 def test_the_coarse_gate_spares_unrelated_matches_the_full_resolution_test(monkeypatch):
-    scored = []
+    import dslam.place.ring as ring_module
+
+    scored = []  # one entry per full-resolution image pair aligned
     gated, open_ = Ring(), Ring(RingParams(coarse_gate_margin=None))
-    for ring in (gated, open_):
-        original = ring.aligned_score
-        monkeypatch.setattr(ring, "aligned_score", lambda *a, o=original: scored.append(1) or o(*a))
+    original = ring_module.aligned_many
+
+    def spy(query_image, targets, *a):
+        scored.extend([1] * len(targets) if query_image.shape == MAP.image.shape else [])
+        return original(query_image, targets, *a)
+
+    monkeypatch.setattr(ring_module, "aligned_many", spy)
     other = gated.describe(grid_seen_from(box_scene(11), np.eye(4)))
     query = gated.describe(grid_seen_from(SCENE, se2_to_T(2.0, -1.0, 0.4)))
     _, (yaw_o,) = gated.correlate(other, MAP.spectrum_fft[:, None])

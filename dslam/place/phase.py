@@ -12,7 +12,6 @@ from functools import lru_cache
 
 import numpy as np
 import scipy.fft
-from scipy.ndimage import affine_transform
 
 
 def block_mean(img: np.ndarray, factor: int) -> np.ndarray:
@@ -30,15 +29,49 @@ def rotate_image(img: np.ndarray, yaw: float) -> np.ndarray:
 
 def transform_image(img: np.ndarray, yaw: float, tx: float, ty: float) -> np.ndarray:
     """Content at p moves to R(yaw) p + (tx, ty) (pixels; x along columns, y along rows, about the centre)."""
+    return transform_images(img, np.array([[yaw, tx, ty]]))[0]
+
+
+def transform_images(img: np.ndarray, poses: np.ndarray) -> np.ndarray:
+    """A square image moved by each of ``poses`` ((m, 3): yaw in radians, tx and ty in pixels; content at p
+    moves to R(yaw) p + (tx, ty)): (m, n, n) float32, bilinear, 0 where the source point lies outside the
+    image (beyond its outer pixel centres). Computed as ``scipy.ndimage.affine_transform(order=1,
+    mode="constant")`` computes it (the same sums in the same order: on RING's images the same bits, and
+    at most a last bit on 1 pixel in 10 million of random ones; ``tests/test_place_phase.py``), for a
+    stack of poses at once: scipy's general spline path, one call an image, was most of RING's
+    verification."""
     n = img.shape[0]
     c = np.array([n / 2 - 0.5, n / 2 - 0.5])
-    cs, sn = np.cos(yaw), np.sin(yaw)
-    # affine_transform maps output (row, col) to input (row, col): input = M @ output + offset, with
-    # input_xy = R(-yaw) (output_xy - t); written in (row, col) order:
-    M = np.array([[cs, -sn], [sn, cs]])
-    t_rc = np.array([ty, tx])
-    offset = c - M @ (c + t_rc)
-    return affine_transform(img, M, offset=offset, order=1, mode="constant", cval=0.0)
+    M, offset = np.empty((len(poses), 2, 2)), np.empty((len(poses), 2))
+    for k, (yaw, tx, ty) in enumerate(poses):
+        cs, sn = np.cos(yaw), np.sin(yaw)
+        # input (row, col) = M @ output (row, col) + offset: input_xy = R(-yaw) (output_xy - t)
+        M[k] = [[cs, -sn], [sn, cs]]
+        offset[k] = c - M[k] @ (c + np.array([ty, tx]))
+    g = np.arange(n, dtype=np.float64)
+    # as scipy's C loop sums them: (offset + row M[0, 0]) + col M[0, 1], likewise for the column
+    rows = (offset[:, 0, None, None] + M[:, 0, 0, None, None] * g[:, None]) + M[:, 0, 1, None, None] * g
+    cols = (offset[:, 1, None, None] + M[:, 1, 0, None, None] * g[:, None]) + M[:, 1, 1, None, None] * g
+    inside = (rows >= 0) & (rows <= n - 1)
+    inside &= (cols >= 0) & (cols <= n - 1)
+    sel = np.flatnonzero(inside)  # only these pixels take a value; the others stay 0
+    rows, cols = rows.reshape(-1)[sel], cols.reshape(-1)[sel]
+    r0, c0 = np.floor(rows), np.floor(cols)
+    wr0, wc0 = 1.0 - (rows - r0), 1.0 - (cols - c0)  # scipy's order-1 weights: the second is 1 - the first
+    wr1, wc1 = 1.0 - wr0, 1.0 - wc0
+    ri, ci = r0.astype(np.intp), c0.astype(np.intp)
+    # on the last row or column the second neighbour has weight 0: any pixel of the image will do
+    down, right = np.where(ri < n - 1, n, 0), (ci < n - 1).astype(np.intp)
+    i = ri * n + ci
+    v = np.asarray(img, np.float64).reshape(-1)
+    value = v[i] * wr0 * wc0
+    value += v[i + right] * wr0 * wc1
+    i += down
+    value += v[i] * wr1 * wc0
+    value += v[i + right] * wr1 * wc1
+    out = np.zeros(len(poses) * n * n, np.float32)
+    out[sel] = value
+    return out.reshape(len(poses), n, n)
 
 
 def padded_fft(img: np.ndarray) -> np.ndarray:
@@ -100,7 +133,18 @@ def correlate_spectra(Wa: np.ndarray, Wb: np.ndarray,
 def aligned(query_image: np.ndarray, target_image: np.ndarray, xyyaw: np.ndarray, cell_m: float) -> float:
     """Normalised cross-correlation, over the pixels where either holds something, of the target image and
     the query image moved by ``xyyaw`` (metres, radians; pixels of ``cell_m``)."""
-    moved = transform_image(query_image, xyyaw[2], xyyaw[0] / cell_m, xyyaw[1] / cell_m)
+    return float(aligned_many(query_image, [target_image], np.asarray(xyyaw)[None], cell_m)[0])
+
+
+def aligned_many(query_image: np.ndarray, target_images, xyyaws: np.ndarray, cell_m: float) -> np.ndarray:
+    """:func:`aligned` of one query image against each target image at its own pose (``xyyaws`` (m, 3)),
+    the moves in one batch (:func:`transform_images`)."""
+    xyyaws = np.asarray(xyyaws, float)
+    moved = transform_images(query_image, np.c_[xyyaws[:, 2], xyyaws[:, 0] / cell_m, xyyaws[:, 1] / cell_m])
+    return np.array([_ncc(a, b) for a, b in zip(moved, target_images)])
+
+
+def _ncc(moved: np.ndarray, target_image: np.ndarray) -> float:
     valid = (moved > 0) | (target_image > 0)
     a, b = moved[valid], target_image[valid]
     if a.size < 10:

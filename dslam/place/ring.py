@@ -26,11 +26,13 @@ from pydantic import BaseModel, ConfigDict, Field
 from dslam.grids.heightgrid import HeightGrid
 from dslam.place.phase import (
     aligned,
+    aligned_many,
     block_mean,
     correlate_spectra,
     flip_phase,
     padded_fft,
     rotate_image,
+    transform_images,
     whiten,
 )
 from dslam.place.radon import sinogram
@@ -159,32 +161,44 @@ class Ring:
         f = self.p.coarse_translation
         if f == 1 or not targets or any(n % f for n in query.image.shape):  # blocks would shift the centre
             return [xyyaw for xyyaw, _ in self.relative_poses(query, targets, yaws_mod_pi)]
-        coarse = _poses(query.coarse(f)[0], [t.coarse(f)[1] for t in targets], f * targets[0].cell_m,
-                        yaws_mod_pi)
-        return [self.refine_pose(query, t, xyyaw) if self._plausible(query, t, xyyaw, min_aligned) else None
-                for t, (xyyaw, _) in zip(targets, coarse)]
+        coarse = np.array([xyyaw for xyyaw, _ in _poses(query.coarse(f)[0], [t.coarse(f)[1] for t in targets],
+                                                        f * targets[0].cell_m, yaws_mod_pi)])
+        return [self.refine_pose(query, t, xyyaw) if plausible else None
+                for t, xyyaw, plausible in zip(targets, coarse, self._plausible(query, targets, coarse,
+                                                                                 min_aligned))]
 
-    def _plausible(self, query: RingDescriptor, target: RingDescriptor, xyyaw: np.ndarray,
-                   min_aligned: float) -> bool:
-        """Whether a match posed at the coarse ``xyyaw`` is worth refining: its full-resolution images
-        aligned there correlate by ``min_aligned - coarse_slack``; first, its coarse images (4 times fewer
-        pixels to move) by that plus ``coarse_gate_margin``. Smoothed images correlate higher: on the
+    def _plausible(self, query: RingDescriptor, targets: list[RingDescriptor], xyyaws: np.ndarray,
+                   min_aligned: float) -> list[bool]:
+        """Whether each match posed at its coarse pose (``xyyaws`` (m, 3)) is worth refining: its
+        full-resolution images aligned there correlate by ``min_aligned - coarse_slack``; first, its coarse
+        images (4 times fewer pixels to move, all matches' in one batch) by that plus
+        ``coarse_gate_margin``. Smoothed images correlate higher: on the
         demo's 14,400 matches (r0's keyframes against r1's submaps and back, ``realism: kitti``,
         ``min_aligned`` 0.3, coarsening 2) the full-resolution score was about 0.71 times the coarse one
         less 0.08, no match the full-resolution test kept (0.2) scored below 0.31 coarse, and none that was
         then verified below 0.42; the coarse test at 0.25 (a margin below 0.31) drops 61 % of the matches
         and keeps every one the full-resolution test keeps (``experiments/coarse_gate.py``)."""
         threshold = min_aligned - self.p.coarse_slack
-        if self.p.coarse_gate_margin is not None and \
-                self.coarse_aligned_score(query, target, xyyaw) < threshold + self.p.coarse_gate_margin:
-            return False
-        return self.aligned_score(query, target, xyyaw) >= threshold
+        gate = (np.ones(len(targets), bool) if self.p.coarse_gate_margin is None else
+                self.coarse_aligned_scores(query, targets, xyyaws) >= threshold + self.p.coarse_gate_margin)
+        kept = np.flatnonzero(gate)
+        full = np.zeros(len(targets), bool)
+        if len(kept):
+            full[kept] = aligned_many(query.image, [targets[k].image for k in kept], xyyaws[kept],
+                                      targets[0].cell_m) >= threshold
+        return full.tolist()
 
     def coarse_aligned_score(self, query: RingDescriptor, target: RingDescriptor, xyyaw: np.ndarray) -> float:
         """:meth:`aligned_score` on the images ``coarse_translation`` times coarser (pixels of that many
         cells)."""
+        return float(self.coarse_aligned_scores(query, [target], np.asarray(xyyaw)[None])[0])
+
+    def coarse_aligned_scores(self, query: RingDescriptor, targets: list[RingDescriptor],
+                              xyyaws: np.ndarray) -> np.ndarray:
+        """:meth:`coarse_aligned_score` against each target at its own pose (``xyyaws`` (m, 3)), at once."""
         f = self.p.coarse_translation
-        return aligned(query.coarse(f)[0], target.coarse(f)[0], xyyaw, f * target.cell_m)
+        return aligned_many(query.coarse(f)[0], [t.coarse(f)[0] for t in targets], xyyaws,
+                            f * targets[0].cell_m)
 
     def refine_pose(self, query: RingDescriptor, target: RingDescriptor, xyyaw: np.ndarray) -> np.ndarray:
         """The full-resolution translation of the query at the yaw of ``xyyaw``: what
@@ -219,7 +233,8 @@ def _poses(query_image: np.ndarray, target_ffts: list[np.ndarray], cell_m: float
     each at its yaw mod pi, with yaw or yaw + pi chosen by the higher phase-correlation peak."""
     if not target_ffts:
         return []
-    rotated = np.stack([rotate_image(query_image, y) for y in yaws_mod_pi])  # (M, n, n)
+    yaws = np.asarray(yaws_mod_pi, float)
+    rotated = transform_images(query_image, np.c_[yaws, np.zeros((len(yaws), 2))])  # (M, n, n)
     at_yaw = whiten(padded_fft(rotated))
     # rotating by a further pi about the image centre flips both axes, exactly, and the spectrum of a
     # flipped real image is the conjugate one times a phase ramp: no second FFT
