@@ -269,10 +269,28 @@ verified candidate.
   anchor moves in one batch, a keyframe's dynamic-point tests on two threads; `make demo` alone): 1.37x /
   1.28x, loops 22.0 / 23.5 s (verify 11.7 ms a query), mapping 11.6 / 18.3 s (with the clusters),
   keyframes and submaps 5.2 / 8.2 s; the same 56 + 12 loops and ATE. At 5e24378 (far points tested
-  against a wider window, issue 15): 1.39x / 1.29x, mapping 11.9 / 18.8 s. The global map holds 10.8 /
-  13.1 bytes a point (26.9 / 18.9 MB per km). In a networked robot the back half runs beside the
+  against a wider window, issue 15): 1.39x / 1.29x, mapping 11.9 / 18.8 s. On another machine (an AMD
+  EPYC, KISS-ICP 1.5 times slower: odometry 154.6 / 270.4 s) the same tree gives other loops and ATE
+  (below): at 196ef8f 1.35x / 1.26x, loops 31.4 / 34.5 s (verify 18.1 ms a query); at b5ec92f (images
+  moved in batches, [docs/loops.md](../docs/loops.md)) 1.32x / 1.24x, loops 25.5 / 27.5 s (verify 13.4
+  ms), mapping 14.6 / 22.7 s, keyframes and submaps 6.2 / 9.4 s, the same loops and ATE to 0.1 mm. The
+  global map holds 10.8 / 13.1 bytes a point (26.9 / 18.9 MB per km). In a networked robot the back half runs beside the
   odometry, so a scan's pose waits on none of it: [bench_latency.md](#bench_latencymd) (pose p99 1.09 / 1.00x KISS-ICP alone, 1.16 / 1.40x
   with the back half inline).
+- **One tree, two machines**: `make demo` at 5e24378 gave joint ATE 2.79 / 2.91 m with 56 + 12 loops on
+  the machine of the earlier runs, and 3.11 / 3.02 m with 56 + 14 loops on an AMD EPYC (run there at
+  5e24378, 196ef8f and b5ec92f: the same figures to 0.1 mm each time). Something rounds differently on
+  the two CPUs (the scans' ray cast, KISS-ICP or the FFTs: not separated), and the chain amplifies it
+  through the loops it finds: differences of this size between machines are noise, not a change. Every
+  figure on this page names its commit; those at 196ef8f and later come from the EPYC.
+- **What loops can reach on KITTI-08** (issue 16's r0 goal of 0.7x odometry; `python
+  experiments/loop_oracle.py --run results` on `make demo`'s folder at b5ec92f,
+  [loop_oracle.md](results/loop_oracle.md), [docs/backend.md](../docs/backend.md#what-loops-can-reach-on-kitti-08)):
+  the run's back-end inputs replayed into the global graph with every loop's measurement the truth. The
+  run's loops give joint 3.11 / 3.02 m (0.89x / 0.82x odometry's 3.50 / 3.70 m); the same loops with
+  their true 6-DoF poses and 2 mrad / 2 cm sigmas 2.95 / 2.90 m (0.84x / 0.78x); a true loop at every
+  revisit of the data (117 / 95 loops, keyframes within 5 m) 3.05 / 2.91 m (0.87x / 0.79x). 80 % of the
+  joint squared error is height: the odometry's drift in z between revisits, which no loop reaches.
 - **Rendering speed** (issue 15's goal: 40 scans/s with traffic; `python experiments/bench_sim.py`,
   [bench_sim.md](results/bench_sim.md), at 5ffab5f): under `kitti` 40.0 scans/s median with traffic
   (25.0 ms a scan), 41.7 without; under `ideal` 52.5 and 56.4. The machine's speed moves by 5-10 %

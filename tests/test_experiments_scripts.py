@@ -179,6 +179,33 @@ def test_backend_timing_on_a_tiny_input(tmp_path):
     text = (again / "loop_noise.md").read_text()
     assert "| run_backend_timing | between robots |" in text or "| run_backend_timing | own path |" in text
     assert text.count("| run_backend_timing | window") == 4 and "odometry alone" in text
+    _loop_oracle_on(res / "run_backend_timing", again)
+
+
+def _loop_oracle_on(folder: Path, out: Path) -> None:
+    """The oracle's replay of the run's own inputs is the run's result; its true loops are the truth."""
+    import loop_oracle
+
+    from dslam.backend.events import LoopAdded, OwnLoopAdded
+    from dslam.eval.loops import gt_kf_poses
+    from dslam.results import read_run
+
+    loop_oracle.main(["--run", str(folder), "--out", str(out)])
+    text = (out / "loop_oracle.md").read_text()
+    joint = json.loads((folder / "summary.json").read_text())["joint"]
+    measured = next(line for line in text.splitlines() if line.startswith("| measured loops"))
+    assert f"| {joint['backend']['r0']:.2f} / {joint['backend']['r1']:.2f} |" in measured
+    assert text.count("| true loops") == 3 and "| a true loop, 2 mrad / 2 cm, at every revisit" in text
+    run = read_run(folder)
+    gt = {n: gt_kf_poses(r, run.truth[n]) for n, r in run.robots.items()}
+    for made in (loop_oracle.with_true_loops, lambda run, n: loop_oracle.every_revisit(run, n, 5.0, 50.0)):
+        loops = [(n, e) for n in run.robots for e in made(run, n) if isinstance(e, (LoopAdded, OwnLoopAdded))]
+        assert loops, "no loop: the oracle test tests nothing"
+        for n, e in loops:
+            T, other = ((e.T_i_j, gt[n][e.j]) if isinstance(e, OwnLoopAdded)
+                        else (e.T_own_peer, gt[e.peer][e.j]))
+            np.testing.assert_allclose(gt[n][e.i] @ T, other, atol=1e-9)  # the truth, nothing else
+            assert made is loop_oracle.with_true_loops or np.linalg.norm(T[:2, 3]) < 5.0
 
 
 def test_realism_on_a_tiny_input(tmp_path):
