@@ -289,8 +289,10 @@ verified candidate.
   the run's back-end inputs replayed into the global graph with every loop's measurement the truth. The
   run's loops give joint 3.11 / 3.02 m (0.89x / 0.82x odometry's 3.50 / 3.70 m); the same loops with
   their true 6-DoF poses and 2 mrad / 2 cm sigmas 2.95 / 2.90 m (0.84x / 0.78x); a true loop at every
-  revisit of the data (117 / 95 loops, keyframes within 5 m) 3.05 / 2.91 m (0.87x / 0.79x). 80 % of the
-  joint squared error is height: the odometry's drift in z between revisits, which no loop reaches.
+  revisit of the data (117 / 95 loops, keyframes within 5 m) 3.05 / 2.91 m (0.87x / 0.79x); with, in
+  addition, every peer keyframe at its true pose (a peer that does not drift) 2.54 / 2.56 m (0.73x /
+  0.69x) and 2.62 / 2.53 m. 80-85 % of the joint squared error is height: the odometry's drift in z
+  between the places loops pin.
 - **Rendering speed** (issue 15's goal: 40 scans/s with traffic; `python experiments/bench_sim.py`,
   [bench_sim.md](results/bench_sim.md), at 5ffab5f): under `kitti` 40.0 scans/s median with traffic
   (25.0 ms a scan), 41.7 without; under `ideal` 52.5 and 56.4. The machine's speed moves by 5-10 %

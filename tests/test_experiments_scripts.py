@@ -192,20 +192,41 @@ def _loop_oracle_on(folder: Path, out: Path) -> None:
 
     loop_oracle.main(["--run", str(folder), "--out", str(out)])
     text = (out / "loop_oracle.md").read_text()
+    import shutil
+
+    other = shutil.copytree(folder, out / "estimate_run")  # peers that sent their estimates: refused
+    config = (other / "config.yaml").read_text()
+    assert "  pose: odometry\n" in config
+    (other / "config.yaml").write_text(config.replace("  pose: odometry\n", "  pose: estimate\n"))
+    with pytest.raises(SystemExit, match="not comm.pose: estimate"):
+        loop_oracle.main(["--run", str(other), "--out", str(out / "refused")])
     joint = json.loads((folder / "summary.json").read_text())["joint"]
     measured = next(line for line in text.splitlines() if line.startswith("| measured loops"))
     assert f"| {joint['backend']['r0']:.2f} / {joint['backend']['r1']:.2f} |" in measured
-    assert text.count("| true loops") == 3 and "| a true loop, 2 mrad / 2 cm, at every revisit" in text
+    assert text.count("| true loops") == 3 and text.count("a peer that does not drift") == 2
+    assert "| a true loop, 2 mrad / 2 cm, at every revisit" in text
     run = read_run(folder)
     gt = {n: gt_kf_poses(r, run.truth[n]) for n, r in run.robots.items()}
-    for made in (loop_oracle.with_true_loops, lambda run, n: loop_oracle.every_revisit(run, n, 5.0, 50.0)):
-        loops = [(n, e) for n in run.robots for e in made(run, n) if isinstance(e, (LoopAdded, OwnLoopAdded))]
-        assert loops, "no loop: the oracle test tests nothing"
-        for n, e in loops:
-            T, other = ((e.T_i_j, gt[n][e.j]) if isinstance(e, OwnLoopAdded)
-                        else (e.T_own_peer, gt[e.peer][e.j]))
-            np.testing.assert_allclose(gt[n][e.i] @ T, other, atol=1e-9)  # the truth, nothing else
-            assert made is loop_oracle.with_true_loops or np.linalg.norm(T[:2, 3]) < 5.0
+    sent = {n: dict(zip(r.keyframes.ids.tolist(), r.keyframes.T_odom_lidar)) for n, r in run.robots.items()}
+    # neighbouring keyframes are 5 m apart at most: a short min_travel_m gives own loops to check
+    made = {"run": lambda n, true: loop_oracle.with_true_loops(run, n, peers_true=true),
+            "everywhere": lambda n, true: loop_oracle.every_revisit(run, n, 5.0, 3.0, peers_true=true)}
+    for kind, make in made.items():
+        for true in (False, True):
+            loops = [(n, e) for n in run.robots for e in make(n, true)
+                     if isinstance(e, (LoopAdded, OwnLoopAdded))]
+            assert any(isinstance(e, LoopAdded) for _, e in loops), "no loop: the oracle test tests nothing"
+            assert kind == "run" or any(isinstance(e, OwnLoopAdded) for _, e in loops)
+            for n, e in loops:
+                if isinstance(e, OwnLoopAdded):
+                    np.testing.assert_allclose(gt[n][e.i] @ e.T_i_j, gt[n][e.j], atol=1e-9)  # the truth
+                    assert e.j > e.i
+                    continue
+                np.testing.assert_allclose(gt[n][e.i] @ e.T_own_peer, gt[e.peer][e.j], atol=1e-9)
+                assert kind == "run" or np.linalg.norm(e.T_own_peer[:2, 3]) < 5.0
+                expected = (loop_oracle.true_in_odometry(run, e.peer, gt[e.peer][e.j]) if true
+                            else sent[e.peer][e.j])  # the pose the peer sent, or its truth
+                np.testing.assert_allclose(e.T_odom_peer_j, expected, atol=1e-9)
 
 
 def test_realism_on_a_tiny_input(tmp_path):

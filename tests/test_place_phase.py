@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from dslam.place.phase import (
     aligned,
@@ -80,10 +81,19 @@ def test_a_stack_of_moves_is_scipys_affine_transform_bit_for_bit():
             np.testing.assert_array_equal(transform_image(img, *p), moved[k])
 
 
-def test_aligned_many_is_aligned_one_at_a_time():
+def test_aligned_many_is_the_correlation_of_each_pair_at_its_own_pose():
     rng = np.random.default_rng(8)
     q = rng.random((40, 40)).astype(np.float32)
     targets = [rng.random((40, 40)).astype(np.float32) for _ in range(5)]
     poses = np.c_[rng.uniform(-4, 4, 5), rng.uniform(-4, 4, 5), rng.uniform(-3, 3, 5)]
-    many = aligned_many(q, targets, poses, 0.5)
-    assert many.tolist() == [aligned(q, t, p, 0.5) for t, p in zip(targets, poses)]
+    expected = []
+    for t, (x, y, yaw) in zip(targets, poses):  # written out: scipy's move, then the masked correlation
+        moved = _scipy_move(q, yaw, x / 0.5, y / 0.5)
+        valid = (moved > 0) | (t > 0)
+        a, b = moved[valid] - moved[valid].mean(), t[valid] - t[valid].mean()
+        expected.append(float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b))))
+    assert aligned_many(q, targets, poses, 0.5).tolist() == expected
+    assert [aligned(q, t, p, 0.5) for t, p in zip(targets, poses)] == expected
+    assert aligned_many(q, [], np.zeros((0, 3)), 0.5).shape == (0,)
+    with pytest.raises(ValueError, match="square image"):
+        transform_images(np.zeros((4, 6), np.float32), poses)

@@ -139,3 +139,18 @@ def test_a_query_turned_by_more_than_half_a_turn_is_resolved_by_the_flipped_bran
         assert abs((found - yaw + np.pi) % (2 * np.pi) - np.pi) < np.radians(3)
         assert np.hypot(x - 1.5, y + 1.0) < 1.5
 
+
+
+def test_a_batch_of_candidates_is_posed_and_gated_as_each_one_alone():
+    # unrelated places and the query's own place, interleaved: the gate keeps some and drops others
+    targets = [RING.describe(grid_seen_from(box_scene(s), T)) for s, T in
+               ((11, np.eye(4)), (1, np.eye(4)), (12, np.eye(4)), (1, se2_to_T(1.5, 0.5, 0.2)))]
+    query = RING.describe(grid_seen_from(SCENE, se2_to_T(2.0, -1.0, 0.4)))
+    yaws = [float(RING.correlate(query, t.spectrum_fft[:, None])[1][0]) for t in targets]
+    batch = RING.candidate_poses(query, targets, yaws, 0.3)
+    alone = [RING.candidate_poses(query, [t], [y], 0.3)[0] for t, y in zip(targets, yaws)]
+    kept = [p is not None for p in batch]
+    assert kept == [p is not None for p in alone] and any(kept) and not all(kept)
+    for p, q in zip(batch, alone):
+        if p is not None:
+            np.testing.assert_array_equal(p, q)

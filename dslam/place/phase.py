@@ -36,10 +36,12 @@ def transform_images(img: np.ndarray, poses: np.ndarray) -> np.ndarray:
     """A square image moved by each of ``poses`` ((m, 3): yaw in radians, tx and ty in pixels; content at p
     moves to R(yaw) p + (tx, ty)): (m, n, n) float32, bilinear, 0 where the source point lies outside the
     image (beyond its outer pixel centres). Computed as ``scipy.ndimage.affine_transform(order=1,
-    mode="constant")`` computes it (the same sums in the same order: on RING's images the same bits, and
-    at most a last bit on 1 pixel in 10 million of random ones; ``tests/test_place_phase.py``), for a
-    stack of poses at once: scipy's general spline path, one call an image, was most of RING's
+    mode="constant")`` computes it (the same sums in the same order, so the same bits: tried on some 45
+    million pixels of random images and poses, right angles included; ``tests/test_place_phase.py``),
+    for a stack of poses at once: scipy's general spline path, one call an image, was most of RING's
     verification."""
+    if img.ndim != 2 or img.shape[0] != img.shape[1]:
+        raise ValueError(f"transform_images: a square image is needed, not one of shape {img.shape}")
     n = img.shape[0]
     c = np.array([n / 2 - 0.5, n / 2 - 0.5])
     M, offset = np.empty((len(poses), 2, 2)), np.empty((len(poses), 2))
@@ -139,7 +141,7 @@ def aligned(query_image: np.ndarray, target_image: np.ndarray, xyyaw: np.ndarray
 def aligned_many(query_image: np.ndarray, target_images, xyyaws: np.ndarray, cell_m: float) -> np.ndarray:
     """:func:`aligned` of one query image against each target image at its own pose (``xyyaws`` (m, 3)),
     the moves in one batch (:func:`transform_images`)."""
-    xyyaws = np.asarray(xyyaws, float)
+    xyyaws = np.asarray(xyyaws, float).reshape(-1, 3)
     moved = transform_images(query_image, np.c_[xyyaws[:, 2], xyyaws[:, 0] / cell_m, xyyaws[:, 1] / cell_m])
     return np.array([_ncc(a, b) for a, b in zip(moved, target_images)])
 
