@@ -34,7 +34,7 @@ from loop_noise import own_ate  # noqa: E402
 from dslam.backend.events import KeyframeAdded, LoopAdded, OwnLoopAdded, PeerGnssAdded  # noqa: E402
 from dslam.backend.global_graph import GlobalGraph, GlobalParams  # noqa: E402
 from dslam.core.geometry import inv  # noqa: E402
-from dslam.eval.joint import joint_ate, shared_frame_tracks  # noqa: E402
+from dslam.eval.joint import joint_rmse, shared_frame_tracks  # noqa: E402
 from dslam.eval.loops import gt_kf_poses  # noqa: E402
 from dslam.eval.metrics import align_se3  # noqa: E402
 from dslam.loops.detector import LoopParams  # noqa: E402
@@ -121,7 +121,7 @@ def errors(run: Run, key: str = "backend") -> dict:
     d = np.concatenate([(A[None] @ tracks[n])[:, :3, 3] - gt[n][:, :3, 3] for n in names])
     own = {n: own_ate(r if key == "backend" else dataclasses.replace(r, corrected=r.odometry), run.truth[n])
            for n, r in run.robots.items()}
-    return {"own": own, "joint": joint_ate(run)[key],
+    return {"own": own, "joint": joint_rmse({n: tracks[n] for n in names}, gt),
             "height_share": float((d[:, 2] ** 2).sum() / (d ** 2).sum())}
 
 

@@ -184,6 +184,8 @@ def test_backend_timing_on_a_tiny_input(tmp_path):
 
 def _loop_oracle_on(folder: Path, out: Path) -> None:
     """The oracle's replay of the run's own inputs is the run's result; its true loops are the truth."""
+    import shutil
+
     import loop_oracle
 
     from dslam.backend.events import LoopAdded, OwnLoopAdded
@@ -192,19 +194,17 @@ def _loop_oracle_on(folder: Path, out: Path) -> None:
 
     loop_oracle.main(["--run", str(folder), "--out", str(out)])
     text = (out / "loop_oracle.md").read_text()
-    import shutil
-
+    joint = json.loads((folder / "summary.json").read_text())["joint"]
+    measured = next(line for line in text.splitlines() if line.startswith("| measured loops"))
+    assert f"| {joint['backend']['r0']:.2f} / {joint['backend']['r1']:.2f} |" in measured
+    assert text.count("| true loops") == 3 and text.count("a peer that does not drift") == 2
+    assert "| a true loop, 2 mrad / 2 cm, at every revisit" in text
     other = shutil.copytree(folder, out / "estimate_run")  # peers that sent their estimates: refused
     config = (other / "config.yaml").read_text()
     assert "  pose: odometry\n" in config
     (other / "config.yaml").write_text(config.replace("  pose: odometry\n", "  pose: estimate\n"))
     with pytest.raises(SystemExit, match="not comm.pose: estimate"):
         loop_oracle.main(["--run", str(other), "--out", str(out / "refused")])
-    joint = json.loads((folder / "summary.json").read_text())["joint"]
-    measured = next(line for line in text.splitlines() if line.startswith("| measured loops"))
-    assert f"| {joint['backend']['r0']:.2f} / {joint['backend']['r1']:.2f} |" in measured
-    assert text.count("| true loops") == 3 and text.count("a peer that does not drift") == 2
-    assert "| a true loop, 2 mrad / 2 cm, at every revisit" in text
     run = read_run(folder)
     gt = {n: gt_kf_poses(r, run.truth[n]) for n, r in run.robots.items()}
     sent = {n: dict(zip(r.keyframes.ids.tolist(), r.keyframes.T_odom_lidar)) for n, r in run.robots.items()}
