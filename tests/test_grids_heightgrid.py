@@ -59,3 +59,42 @@ def test_rays_mark_free_only_where_nothing_stands():
 def test_empty_input_gives_an_unknown_grid():
     grid = build_height_grid(np.zeros((0, 3)), np.zeros(3), P)
     assert np.isnan(grid.heights).all() and not grid.free.any()
+
+
+def _free_by_rows(grid, points, origin, ground, p):
+    """Free cells as the rays' samples were marked before issue 19's rewrite: each sample's (x, y, z)
+    gathered as a row, then ``HeightGrid.cell_of`` (written out)."""
+    ends = points[:: max(1, len(points) // p.max_rays)]
+    c = grid.cell_m
+    cells = np.floor((ends[:, :2] - origin[:2]) / c).astype(np.int64)
+    order = np.lexsort((ends[:, 2], cells[:, 1], cells[:, 0]))
+    cells, ends = cells[order], ends[order]
+    first = np.r_[True, np.any(cells[1:] != cells[:-1], axis=1)]
+    ends = ends[first]
+    length = np.linalg.norm(ends[:, :2] - origin[:2], axis=1)
+    n_steps = int(np.ceil(min(length.max(), 0.5 * c * np.hypot(*grid.shape) + c) / c))
+    s = np.arange(1, n_steps, dtype=np.float32)[None, :] * c / np.maximum(length[:, None], 1e-6)
+    s = s.astype(np.float32)
+    r, k = np.nonzero(s < 1.0 - c / np.maximum(length[:, None], 1e-6))
+    pts = origin[None, :].astype(np.float32) + s[r, k][:, None] * (ends[r] - origin).astype(np.float32)
+    ix, iy, inside = grid.cell_of(pts[:, :2])
+    ix, iy, z = ix[inside], iy[inside], pts[inside, 2]
+    low = z - ground[iy, ix] < p.ray_free_below_m
+    free = np.zeros(grid.shape, bool)
+    free[iy[low], ix[low]] = True
+    return free
+
+
+def test_the_rays_mark_the_cells_their_samples_fall_in_as_before():
+    from dslam.grids.heightgrid import HeightGrid, _trace_free
+
+    rng = np.random.default_rng(3)
+    p = GridParams(size_x=40, size_y=30, cell_m=0.5, max_rays=500)
+    pts = np.c_[rng.uniform(-15, 15, (3000, 2)), rng.uniform(-2, 3, 3000)]  # some beyond the grid
+    for origin in (np.zeros(3), np.array([0.37, -1.21, 0.4])):
+        ground = rng.uniform(-1.9, -1.5, (30, 40)).astype(np.float32)
+        grid = HeightGrid(np.full((30, 40), np.nan, np.float32), np.zeros((30, 40), bool), 0.5, ground)
+        _trace_free(grid, pts, origin, ground, p)
+        expected = _free_by_rows(grid, pts, origin, ground, p)
+        assert expected.any() and not expected.all()
+        np.testing.assert_array_equal(grid.free, expected)

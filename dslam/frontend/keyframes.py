@@ -53,21 +53,27 @@ def voxel_downsample(points: np.ndarray, voxel_m: float, labels: np.ndarray | No
     key = (kx * dims[1] + ky) * dims[2] + kz
     order = _stable_order(key, dims[0] * dims[1] * dims[2])
     ks = key[order]
-    starts = np.flatnonzero(np.r_[True, ks[1:] != ks[:-1]])
+    first = np.r_[True, ks[1:] != ks[:-1]]
+    starts = np.flatnonzero(first)
     counts = np.diff(np.r_[starts, len(ks)])
-    centroids = np.add.reduceat(points[order], starts, axis=0) / counts[:, None]
-    return centroids, None if labels is None else labels[order[starts]]
+    # each point's voxel (its rank among the voxels), then the sums a voxel by bincount: a voxel's points
+    # added one after another in their input order (half the cost of gathering the points in voxel order
+    # and reducing the runs, whose pairwise sums differ in the last bit, 1e-17 m)
+    voxel = np.empty(len(key), np.intp)
+    voxel[order] = np.cumsum(first) - 1
+    sums = np.stack([np.bincount(voxel, weights=row, minlength=len(starts)) for row in rows], axis=1)
+    return sums / counts[:, None], None if labels is None else labels[order[starts]]
 
 
 def _stable_order(key: np.ndarray, n_keys: int) -> np.ndarray:
-    """``np.argsort(key, kind="stable")`` (a voxel's first point is its first in the input, and its points
-    are summed in their input order), for keys in [0, n_keys). Made distinct by the point's index, the
-    keys sort the same way unstably, five times faster for a scan's 120k int64 keys (a stable sort of
-    int64 is a merge sort)."""
+    """``np.argsort(key, kind="stable")`` (a voxel's first point is its first in the input), for keys in
+    [0, n_keys). Made distinct by the point's index, the keys sort the same way unstably; sorting those
+    numbers (not their indices) and taking the index back from each is five times faster than a stable
+    argsort for a scan's 120k int64 keys (a stable sort of int64 is a merge sort)."""
     n = len(key)
     if n_keys * n >= 2**62:  # key * n + index would overflow int64
         return np.argsort(key, kind="stable")
-    return np.argsort(key * n + np.arange(n))
+    return np.sort(key * n + np.arange(n)) % n
 
 
 class KeyframeSelector:

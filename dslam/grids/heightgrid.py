@@ -122,10 +122,15 @@ def _trace_free(grid: HeightGrid, points: np.ndarray, origin: np.ndarray, ground
          / np.maximum(length[:, None], 1e-6)).astype(np.float32)
     valid = s < 1.0 - c / np.maximum(length[:, None], 1e-6)
     r, k = np.nonzero(valid)
-    sv = s[r, k][:, None]
-    pts = origin[None, :].astype(np.float32) + sv * (ends[r] - origin).astype(np.float32)
-    ix, iy, inside = grid.cell_of(pts[:, :2])
-    ix, iy, z = ix[inside], iy[inside], pts[inside, 2]
+    sv = s[r, k]
+    # the samples origin + s (end - origin) in float32, a coordinate at a time from each ray's own
+    # direction (the same numbers as on the (N, 3) rows gathered a sample each, at half the cost)
+    o, d = origin.astype(np.float32), (ends - origin).astype(np.float32).T
+    ny, nx = grid.shape
+    ix = np.floor((o[0] + sv * d[0][r]) / c + nx / 2).astype(int)  # HeightGrid.cell_of, on the rows
+    iy = np.floor((o[1] + sv * d[1][r]) / c + ny / 2).astype(int)
+    inside = np.flatnonzero((ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny))
+    ix, iy, z = ix[inside], iy[inside], o[2] + sv[inside] * d[2][r[inside]]
     low = z - ground[iy, ix] < p.ray_free_below_m
     grid.free[iy[low], ix[low]] = True
 

@@ -17,7 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
-from scipy.ndimage import minimum_filter, uniform_filter
+
+from dslam.mapping.angle_bins import angle_bins
 
 
 class RangeImageParams(BaseModel):
@@ -36,20 +37,31 @@ class RangeImageParams(BaseModel):
 
 def _pixels(points: np.ndarray, p: RangeImageParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, int]:
     """(row, column, range m, rows, columns) of points (N, 3, sensor frame). Computed on the coordinates
-    as three contiguous rows: 2.3 times faster than on the (N, 3) columns, with the same bits. Azimuths
-    in [0, 360) by adding 360 to the negative ones, as ``% 360`` does for angles within a turn (fmod is
-    exact there), at a sixth of its cost."""
+    as three contiguous rows (2.3 times faster than on the (N, 3) columns, with the same bits); the
+    elevation and azimuth bins by lookup tables (:mod:`dslam.mapping.angle_bins`: the arcsin / arctan2
+    formula's bins, bit for bit, 2.2 times faster)."""
     x, y, z = np.ascontiguousarray(points.T)
     r = np.sqrt(x * x + y * y + z * z)
-    el = np.degrees(np.arcsin(np.clip(z / np.maximum(r, 1e-9), -1, 1)))
-    az = np.degrees(np.arctan2(y, x))  # [-180, 180]
-    az = np.where(az < 0.0, az + 360.0, az)  # [0, 360]: a tiny negative angle rounds up to 360
     rows = int(np.ceil((p.elevation_deg[1] - p.elevation_deg[0]) / p.elevation_step_deg))
     cols = int(np.ceil(360.0 / p.azimuth_step_deg))
-    i = np.floor((el - p.elevation_deg[0]) / p.elevation_step_deg).astype(np.int64)
-    j = np.floor(az / p.azimuth_step_deg).astype(np.int64)
-    j[j >= cols] = 0  # 360 degrees, the first column again
+    i, j = angle_bins(x, y, z, r, p.elevation_deg[0], p.elevation_step_deg, p.azimuth_step_deg, cols)
     return i, j, r, rows, cols
+
+
+def _block(img: np.ndarray, k: int, op: np.ufunc, dtype) -> np.ndarray:
+    """``op`` (minimum, add) over the (2k + 1) x (2k + 1) block around each pixel, rows held at the edge
+    and columns wrapping (azimuth): what scipy's ``minimum_filter`` (``uniform_filter`` times the block,
+    rounded, for counts) gives with ``mode=("nearest", "wrap")``, exact, a tenth of its cost on a scan."""
+    a = np.asarray(img, dtype)
+    rows = np.pad(a, ((k, k), (0, 0)), mode="edge")
+    out = rows[: len(a)].copy()
+    for s in range(1, 2 * k + 1):
+        op(out, rows[s : s + len(a)], out=out)
+    cols = out[:, np.arange(-k, a.shape[1] + k) % a.shape[1]]
+    out = cols[:, : a.shape[1]].copy()
+    for s in range(1, 2 * k + 1):
+        op(out, cols[:, s : s + a.shape[1]], out=out)
+    return out
 
 
 class RangeImage:
@@ -76,17 +88,13 @@ class RangeImage:
         # `dropouts` pixels missing, the nearest return; in a block with no return at all, no evidence
         # unless no_return_m says how far such beams went; in a block of mixed known and unknown pixels,
         # no evidence (0, nearer than anything).
-        size = (2 * params.neighbourhood + 1,) * 2
-        mode = ("nearest", "wrap")
+        k = params.neighbourhood
         if img.size == 0:
             self.near = np.zeros((0, self.cols), np.float32)
             return
-        unknown = ~np.isfinite(img)
-        missing = np.rint(uniform_filter(unknown.astype(np.float32), size=size, mode=mode)
-                          * size[0] * size[1])
-        nearest_return = minimum_filter(img, size=size, mode=mode)
-        near = np.where(missing <= params.dropouts, nearest_return, 0.0)
-        far = missing >= size[0] * size[1]
+        missing = _block(~np.isfinite(img), k, np.add, np.int32)
+        near = np.where(missing <= params.dropouts, _block(img, k, np.minimum, np.float32), 0.0)
+        far = missing >= (2 * k + 1) ** 2
         self.near = np.where(far, params.no_return_m or 0.0, near).astype(np.float32)
 
     def seen_through(self, points: np.ndarray) -> np.ndarray:
