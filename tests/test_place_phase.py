@@ -81,6 +81,26 @@ def test_a_stack_of_moves_is_scipys_affine_transform_bit_for_bit():
             np.testing.assert_array_equal(transform_image(img, *p), moved[k])
 
 
+def test_moves_of_a_mostly_empty_image_skip_its_empty_parts_and_still_match_scipy():
+    """Bird's-eye images are mostly 0 (unknown cells, outside the disk): the warp reads only where a
+    source pixel is not 0, single pixels and edges of the image included."""
+    from dslam.place.phase import _live
+
+    rng = np.random.default_rng(11)
+    for n in (25, 51, 100):
+        blocks = rng.random((n // 4 + 1, n // 4 + 1)) < 0.15
+        img = (np.kron(blocks, np.ones((4, 4)))[:n, :n] * rng.uniform(0.1, 1, (n, n))).astype(np.float32)
+        img[rng.integers(0, n, 5), rng.integers(0, n, 5)] = 0.7  # lone pixels
+        img[-1, rng.integers(0, n, 3)] = 0.4  # the last row and column
+        img[rng.integers(0, n, 3), -1] = 0.9
+        assert _live(img).mean() < 0.8  # much of the image is skipped
+        poses = np.c_[rng.uniform(-7, 7, 16), rng.uniform(-n / 3, n / 3, 16), rng.uniform(-n / 3, n / 3, 16)]
+        poses[:3] = [[0.0, 0.0, 0.0], [np.pi / 2, 0.0, 0.0], [0.0, 0.5, 0.25]]
+        moved = transform_images(img, poses)
+        for k, p in enumerate(poses):
+            np.testing.assert_array_equal(moved[k], _scipy_move(img, *p))
+
+
 def test_aligned_many_is_the_correlation_of_each_pair_at_its_own_pose():
     rng = np.random.default_rng(8)
     q = rng.random((40, 40)).astype(np.float32)

@@ -59,12 +59,15 @@ def transform_images(img: np.ndarray, poses: np.ndarray) -> np.ndarray:
     sel = np.flatnonzero(inside)  # only these pixels take a value; the others stay 0
     rows, cols = rows.reshape(-1)[sel], cols.reshape(-1)[sel]
     r0, c0 = np.floor(rows), np.floor(cols)
+    i = r0.astype(np.intp) * n + c0.astype(np.intp)
+    # a pixel whose four source pixels are all 0 stays 0 (a bird's-eye image is mostly unknown, 0, and
+    # zero outside its disk: a third less work for a batch)
+    live = _live(img)[i]
+    sel, rows, cols, r0, c0, i = sel[live], rows[live], cols[live], r0[live], c0[live], i[live]
     wr0, wc0 = 1.0 - (rows - r0), 1.0 - (cols - c0)  # scipy's order-1 weights: the second is 1 - the first
     wr1, wc1 = 1.0 - wr0, 1.0 - wc0
-    ri, ci = r0.astype(np.intp), c0.astype(np.intp)
     # on the last row or column the second neighbour has weight 0: any pixel of the image will do
-    down, right = np.where(ri < n - 1, n, 0), (ci < n - 1).astype(np.intp)
-    i = ri * n + ci
+    down, right = np.where(r0 < n - 1, n, 0), (c0 < n - 1).astype(np.intp)
     v = np.asarray(img, np.float64).reshape(-1)
     value = v[i] * wr0 * wc0
     value += v[i + right] * wr0 * wc1
@@ -74,6 +77,15 @@ def transform_images(img: np.ndarray, poses: np.ndarray) -> np.ndarray:
     out = np.zeros(len(poses) * n * n, np.float32)
     out[sel] = value
     return out.reshape(len(poses), n, n)
+
+
+def _live(img: np.ndarray) -> np.ndarray:
+    """(n * n,) bool: pixel (r, c) or one of its neighbours (r, c + 1), (r + 1, c), (r + 1, c + 1), the
+    four an order-1 sample at (r + a, c + b) reads, is not 0."""
+    live = img != 0
+    live[:-1] |= live[1:]  # (r, c) or (r + 1, c)
+    live[:, :-1] |= live[:, 1:]  # ... or the same one column on
+    return live.reshape(-1)
 
 
 def padded_fft(img: np.ndarray) -> np.ndarray:
