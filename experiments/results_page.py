@@ -45,6 +45,8 @@ EXPERIMENTS = [  # (results file, what it reproduces, command)
      ["experiments/bench_journal.py"]),
     ("bench_latency.md", "per-scan odometry latency of networked robots: back half in a thread, inline, "
      "KISS-ICP alone", ["experiments/bench_latency.py", "--speed", "0.33"]),
+    ("bench_map_steps.md", "a robot's map and keyframe steps, this tree against bed9a74",
+     ["experiments/bench_map_steps.py", "--baseline", "bed9a74", "--repeat", "5"]),
 ]
 
 
@@ -273,7 +275,12 @@ verified candidate.
   EPYC, KISS-ICP 1.5 times slower: odometry 154.6 / 270.4 s) the same tree gives other loops and ATE
   (below): at 196ef8f 1.35x / 1.26x, loops 31.4 / 34.5 s (verify 18.1 ms a query); at b5ec92f (images
   moved in batches, [docs/loops.md](../docs/loops.md)) 1.32x / 1.24x, loops 25.5 / 27.5 s (verify 13.4
-  ms), mapping 14.6 / 22.7 s, keyframes and submaps 6.2 / 9.4 s, the same loops and ATE to 0.1 mm. The
+  ms), mapping 14.6 / 22.7 s, keyframes and submaps 6.2 / 9.4 s, the same loops and ATE to 0.1 mm. At
+  9c3a184 (range images' pixels by lookup tables, the keyframe voxel filter by bincount, free-space rays a
+  coordinate at a time, the warp skipping empty pixels; [docs/map.md](../docs/map.md),
+  [bench_map_steps.md](#bench_map_stepsmd)) 1.31x / 1.24x (odometry 132.4 / 223.4 s), mapping 12.5 / 19.3
+  s, loops 23.1 / 24.9 s (verify 11.1 ms a query), keyframes and submaps 4.3 / 6.7 s; the same loops and
+  ATE to 0.1 mm, the map's figures to 1e-5. The
   global map holds 10.8 / 13.1 bytes a point (26.9 / 18.9 MB per km). In a networked robot the back half runs beside the
   odometry, so a scan's pose waits on none of it: [bench_latency.md](#bench_latencymd) (pose p99 1.09 / 1.00x KISS-ICP alone, 1.16 / 1.40x
   with the back half inline).

@@ -89,11 +89,11 @@ def test_the_rays_mark_the_cells_their_samples_fall_in_as_before():
     from dslam.grids.heightgrid import HeightGrid, _trace_free
 
     rng = np.random.default_rng(3)
-    p = GridParams(size_x=40, size_y=30, cell_m=0.5, max_rays=500)
-    pts = np.c_[rng.uniform(-15, 15, (3000, 2)), rng.uniform(-2, 3, 3000)]  # some beyond the grid
+    p = GridParams(size_x=41, size_y=29, cell_m=0.3, max_rays=500)  # odd sides, a cell not a power of 2
+    pts = np.c_[rng.uniform(-9, 9, (3000, 2)), rng.uniform(-2, 3, 3000)]  # some beyond the grid
     for origin in (np.zeros(3), np.array([0.37, -1.21, 0.4])):
-        ground = rng.uniform(-1.9, -1.5, (30, 40)).astype(np.float32)
-        grid = HeightGrid(np.full((30, 40), np.nan, np.float32), np.zeros((30, 40), bool), 0.5, ground)
+        ground = rng.uniform(-1.9, -1.5, (29, 41)).astype(np.float32)
+        grid = HeightGrid(np.full((29, 41), np.nan, np.float32), np.zeros((29, 41), bool), 0.3, ground)
         _trace_free(grid, pts, origin, ground, p)
         expected = _free_by_rows(grid, pts, origin, ground, p)
         assert expected.any() and not expected.all()

@@ -37,11 +37,14 @@ SPECIAL = np.array([[0, 0, 0], [0, 0, 1], [0, 0, -1], [1, 0, 0], [-1, 0, 0], [0,
                     [-1, -1e-300, 0],
                     [1, 1, 1], [-1, -1, -1], [np.inf, 1, 0], [1, np.inf, 0], [-np.inf, -1, 2],
                     [5, 3, np.inf], [np.nan, 1, 1], [1, np.nan, 1], [1, 1, np.nan], [1e300, 1e300, 1e300],
-                    [1e-300, 1e-300, 1e-300], [-1e-300, 1e-300, -1e-300]], float)
+                    [1e-300, 1e-300, 1e-300], [-1e-300, 1e-300, -1e-300],
+                    [-0.0, 0.0, 1], [-0.0, -0.0, -1], [0.0, -0.0, 2],  # the origin's azimuth, signed
+                    [1e-310, 1e-302, 5], [-1e-305, -1e-300, 1], [3e-320, -5e-324, 1], [1e-320, 1e-310, 0]],
+                   float)  # last row: subnormal directions of uneven x / y
 
 
 @pytest.mark.parametrize("params", [(-26.0, 0.45, 0.4, 900), (-30.0, 0.2, 0.1, 3600),
-                                    (-89.0, 1.0, 0.01, 36000)])
+                                    (-89.0, 1.0, 0.01, 36000), (-4294967322.0, 1.0, 0.4, 900)])
 def test_the_tables_give_the_formulas_bins_on_edges_axes_and_random_points(params):
     rng = np.random.default_rng(7)
     scales = rng.choice([1e-4, 1.0, 30.0, 400.0], size=(400_000, 1))

@@ -93,6 +93,7 @@ def test_moves_of_a_mostly_empty_image_skip_its_empty_parts_and_still_match_scip
         img[rng.integers(0, n, 5), rng.integers(0, n, 5)] = 0.7  # lone pixels
         img[-1, rng.integers(0, n, 3)] = 0.4  # the last row and column
         img[rng.integers(0, n, 3), -1] = 0.9
+        img[rng.integers(0, n, 4), rng.integers(0, n, 4)] = [1e-6, -0.3, -1e-7, 2e-4]  # tiny, negative
         assert _live(img).mean() < 0.8  # much of the image is skipped
         poses = np.c_[rng.uniform(-7, 7, 16), rng.uniform(-n / 3, n / 3, 16), rng.uniform(-n / 3, n / 3, 16)]
         poses[:3] = [[0.0, 0.0, 0.0], [np.pi / 2, 0.0, 0.0], [0.0, 0.5, 0.25]]

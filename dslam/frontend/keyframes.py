@@ -58,7 +58,7 @@ def voxel_downsample(points: np.ndarray, voxel_m: float, labels: np.ndarray | No
     counts = np.diff(np.r_[starts, len(ks)])
     # each point's voxel (its rank among the voxels), then the sums a voxel by bincount: a voxel's points
     # added one after another in their input order (half the cost of gathering the points in voxel order
-    # and reducing the runs, whose pairwise sums differ in the last bit, 1e-17 m)
+    # and reducing the runs, whose pairwise sums differ from these in the last bit: 7e-15 m at 20 m)
     voxel = np.empty(len(key), np.intp)
     voxel[order] = np.cumsum(first) - 1
     sums = np.stack([np.bincount(voxel, weights=row, minlength=len(starts)) for row in rows], axis=1)

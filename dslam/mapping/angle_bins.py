@@ -38,9 +38,11 @@ def azimuth_bins_exact(x: np.ndarray, y: np.ndarray, step_deg: float, cols: int)
 
 
 def pseudo_angle(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """``y / (|x| + |y|)`` (0 at the origin) where ``x >= 0``, ``2 - y / (|x| + |y|)`` elsewhere: in [-1, 3],
-    increasing with the angle of (x, y) from -90 to 270 degrees."""
-    t = y / np.maximum(np.abs(x) + np.abs(y), 1e-300)
+    """``y / (|x| + |y|)`` where ``x >= 0``, ``2 - y / (|x| + |y|)`` elsewhere: in [-1, 3], increasing with
+    the angle of (x, y) from -90 to 270 degrees. The origin gets 0, a bucket that holds a bin edge (the
+    formula decides its bin)."""
+    s = np.abs(x) + np.abs(y)
+    t = np.divide(y, s, out=np.zeros_like(s), where=s > 0)  # subnormal directions too
     return np.where(x >= 0.0, t, 2.0 - t)
 
 
@@ -54,18 +56,19 @@ def _direction(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 class _Table:
     """Bins of a coordinate u in [lo, hi] by bucket, where the bin is the same across the bucket, else
-    ``UNSURE`` (a bin edge inside; also the first and last buckets, which catch u outside the range or not
+    ``unsure`` (a bin edge inside; also the first and last buckets, which catch u outside the range or not
     finite). One small integer table, so one lookup a point."""
-
-    UNSURE = -(2**31)
 
     def __init__(self, lo: float, hi: float, buckets: int, exact) -> None:
         self.lo, self.scale, self.last = lo, buckets / (hi - lo), buckets - 1
         ends = lo + (hi - lo) * np.arange(buckets + 1) / buckets
         below, above = exact(ends[:-1] - PAD), exact(ends[1:] + PAD)
-        small = below.min() > np.iinfo(np.int16).min and below.max() <= np.iinfo(np.int16).max
-        self.unsure = np.iinfo(np.int16).min if small else self.UNSURE
-        self.bins = np.where(below == above, below, self.unsure).astype(np.int16 if small else np.int32)
+        # the smallest integer type that holds the bins and, below them, the mark (a bin equal to int64's
+        # mark, a NaN's, only sends its points to the formula)
+        dtype = next(t for t in (np.int16, np.int32, np.int64)
+                     if t is np.int64 or np.iinfo(t).min < below.min() and below.max() <= np.iinfo(t).max)
+        self.unsure = np.iinfo(dtype).min
+        self.bins = np.where(below == above, below, self.unsure).astype(dtype)
         self.bins[[0, -1]] = self.unsure
 
     def __call__(self, u: np.ndarray, exact_at) -> np.ndarray:
