@@ -44,9 +44,13 @@ class HeightGrid:
 
     def cell_of(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(ix, iy, inside) for (N, 2) points in the keyframe frame."""
+        return self.cell_of_rows(xy[:, 0], xy[:, 1])
+
+    def cell_of_rows(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`cell_of` for points given as coordinate rows x, y (N,) each."""
         ny, nx = self.heights.shape
-        ix = np.floor(xy[:, 0] / self.cell_m + nx / 2).astype(int)
-        iy = np.floor(xy[:, 1] / self.cell_m + ny / 2).astype(int)
+        ix = np.floor(x / self.cell_m + nx / 2).astype(int)
+        iy = np.floor(y / self.cell_m + ny / 2).astype(int)
         inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
         return ix, iy, inside
 
@@ -126,10 +130,7 @@ def _trace_free(grid: HeightGrid, points: np.ndarray, origin: np.ndarray, ground
     # the samples origin + s (end - origin) in float32, a coordinate at a time from each ray's own
     # direction (the same numbers as on the (N, 3) rows gathered a sample each, at half the cost)
     o, d = origin.astype(np.float32), (ends - origin).astype(np.float32).T
-    ny, nx = grid.shape
-    ix = np.floor((o[0] + sv * d[0][r]) / c + nx / 2).astype(int)  # HeightGrid.cell_of, on the rows
-    iy = np.floor((o[1] + sv * d[1][r]) / c + ny / 2).astype(int)
-    inside = np.flatnonzero((ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny))
+    ix, iy, inside = grid.cell_of_rows(o[0] + sv * d[0][r], o[1] + sv * d[1][r])
     ix, iy, z = ix[inside], iy[inside], o[2] + sv[inside] * d[2][r[inside]]
     low = z - ground[iy, ix] < p.ray_free_below_m
     grid.free[iy[low], ix[low]] = True
