@@ -217,3 +217,17 @@ def test_a_settled_keyframe_newer_than_its_message_or_off_the_earth_is_refused()
         h.settled = settled
         with pytest.raises(error, match=why):
             decode(encode(Submap25D(h, 1.0, *_grid(10))))
+
+
+def test_a_signalling_nan_in_the_covariance_is_refused_without_a_warning():
+    """A hostile byte can make a float32 a signalling NaN, whose cast to float64 raised numpy's invalid
+    flag (a RuntimeWarning a message) before the check refused it."""
+    import warnings
+
+    data = bytes(_VALID)
+    at = data.index(struct.pack("<f", 1e-3))  # the covariance's first entry
+    data = _resign(data[:at] + struct.pack("<I", 0x7F800001) + data[at + 4 :])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(DecodeError, match="covariance is not finite"):
+            decode(data)

@@ -178,7 +178,8 @@ def read_header(r: Reader, flags: int) -> Header:
     if not np.isfinite(stamp):
         raise MalformedMessage("stamp is not finite")
     T = _read_pose(r, "pose")
-    cov_u = np.frombuffer(r.take(84), "<f4").astype(float)
+    with np.errstate(invalid="ignore"):  # a signalling NaN's cast; refused just below
+        cov_u = np.frombuffer(r.take(84), "<f4").astype(float)
     if not np.all(np.isfinite(cov_u)):
         raise MalformedMessage("covariance is not finite")
     cov = np.zeros((6, 6))
