@@ -1,17 +1,42 @@
 import time
 
+import pytest
+
+from dslam.core import timing
 from dslam.core.timing import StageClock
 
 
-def test_nested_stages_count_their_own_time_once():
+class FakeClocks:
+    """Wall and CPU clocks that move only when told: the stages' sums are exact, whatever the machine's load."""
+
+    def __init__(self):
+        self.wall = self.cpu = 0.0
+
+    def wait(self, s):  # wall time passes, no CPU
+        self.wall += s
+
+    def work(self, s):  # both pass
+        self.wall += s
+        self.cpu += s
+
+
+@pytest.fixture
+def clocks(monkeypatch):
+    c = FakeClocks()
+    monkeypatch.setattr(timing.time, "perf_counter", lambda: c.wall)
+    monkeypatch.setattr(timing.time, "process_time", lambda: c.cpu)
+    return c
+
+
+def test_nested_stages_count_their_own_time_once(clocks):
     clock = StageClock()
     with clock.stage("outer"):
-        time.sleep(0.02)
+        clocks.wait(0.02)
         with clock.stage("inner"):
-            time.sleep(0.03)
+            clocks.wait(0.03)
+        clocks.wait(0.01)
     s = clock.as_dict()
-    assert 0.015 < s["outer"] < 0.03 + 0.02  # the inner stage's 30 ms is not in the outer one's
-    assert s["inner"] >= 0.025
+    assert s == pytest.approx({"outer": 0.03, "inner": 0.03})  # the inner stage's 30 ms is not the outer one's
 
 
 def test_a_stage_keeps_its_time_when_the_body_raises():
@@ -36,18 +61,14 @@ def test_stages_named_by_enum_are_kept_by_their_value():
     assert list(clock.as_dict()) == ["loops"]
 
 
-def _spin(seconds: float) -> None:
-    end = time.process_time() + seconds
-    while time.process_time() < end:
-        pass
-
-
-def test_cpu_seconds_count_work_not_waiting_and_nest_like_wall_seconds():
+def test_cpu_seconds_count_work_not_waiting_and_nest_like_wall_seconds(clocks):
     clock = StageClock()
     with clock.stage("outer"):
-        time.sleep(0.05)  # waiting: wall time, next to no CPU
+        clocks.wait(0.05)  # waiting: wall time, no CPU
         with clock.stage("inner"):
-            _spin(0.05)
+            clocks.work(0.04)
+        clocks.work(0.01)
     cpu, wall = clock.cpu_dict(), clock.as_dict()
-    assert cpu["outer"] < 0.02 and wall["outer"] >= 0.045
-    assert cpu["inner"] >= 0.045  # the spin is the inner stage's, not the outer one's
+    assert cpu == pytest.approx({"outer": 0.01, "inner": 0.04})  # the inner work is the inner stage's
+    assert wall == pytest.approx({"outer": 0.06, "inner": 0.04})
+

@@ -38,3 +38,18 @@ def test_target_cloud_uses_heights_above_ground():
     grid = build_height_grid(local, np.zeros(3), GridParams(max_rays=0))
     pts = np.asarray(target_cloud(grid, local, IcpParams()).points)
     assert pts[:, 2].min() >= 0.5 - 1e-6 and pts[:, 2].max() <= 8.0 + 1e-6
+
+
+def test_each_scale_stops_once_it_no_longer_changes():
+    scene = box_scene(2)
+    T_true = se2_to_T(3.0, -1.5, 0.4)
+    query = grid_seen_from(scene, T_true)
+    local = scene[np.linalg.norm(scene[:, :2], axis=1) < 50]
+    target = target_cloud(build_height_grid(local, np.zeros(3), GridParams(max_rays=0)), local)
+    guess = np.array([3.0 + 0.8, -1.5 - 0.6, 0.4 + np.deg2rad(3.0)])
+    err = {}
+    for change in (0.0, 1e-4, 0.5):  # 0: every iteration; 0.5: stops after the first
+        r = refine(query, target, guess, IcpParams(relative_change=change))
+        err[change] = np.hypot(r.xyyaw[0] - 3.0, r.xyyaw[1] + 1.5)
+    assert abs(err[1e-4] - err[0.0]) < 0.01 and err[1e-4] < 0.15  # the default stops where it had arrived
+    assert err[0.5] > err[0.0] + 0.05  # stopping on large changes stops short

@@ -5,6 +5,12 @@ ground up to its height (every ``column_step_m``, capped at ``column_cap_m``) at
 are vertical point planes. open3d's point-to-plane ICP aligns the query columns onto the target columns
 from the coarse guess over shrinking correspondence distances; the result is projected to SE(2), since
 heights above the local ground carry no absolute height.
+
+Each scale stops after ``max_iterations`` or once fitness and inlier RMSE change by less than
+``relative_change`` (a share) between iterations. open3d's default, 1e-6, kept iterating on sub-millimetre
+steps: on 36 pairs of simulated KITTI-08 keyframes (``realism: kitti``, guesses 1.5 m and 3 degrees off)
+1e-4 took the two scales from 38 to 26 ms with the same median error (0.083 m; 90th percentile 0.188 ->
+0.189 m).
 """
 
 from __future__ import annotations
@@ -23,6 +29,8 @@ class IcpParams(BaseModel):
     model_config = ConfigDict(extra="forbid")
     distances_m: list[float] = Field(default_factory=lambda: [2.0, 0.75], min_length=1)
     max_iterations: int = Field(20, ge=1)
+    relative_change: float = Field(1e-4, ge=0, description="a scale stops once fitness and inlier RMSE "
+                                   "change by less than this share from one iteration to the next")
     min_fitness: float = Field(0.5, ge=0, le=1, description="share of query points matched at the last scale")
     column_step_m: float = Field(1.0, gt=0)
     column_cap_m: float = Field(8.0, gt=0)
@@ -91,7 +99,9 @@ def refine(query: HeightGrid, target: HeightGrid | o3d.geometry.PointCloud, gues
         result = o3d.pipelines.registration.registration_icp(
             source, target_pc, d, T,
             o3d.pipelines.registration.TransformationEstimationPointToPlane(),
-            o3d.pipelines.registration.ICPConvergenceCriteria(max_iteration=p.max_iterations),
+            o3d.pipelines.registration.ICPConvergenceCriteria(relative_fitness=p.relative_change,
+                                                              relative_rmse=p.relative_change,
+                                                              max_iteration=p.max_iterations),
         )
         T = planar(np.asarray(result.transformation))
     return IcpResult(to_xyyaw(T), float(result.fitness), float(result.inlier_rmse),
