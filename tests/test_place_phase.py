@@ -6,6 +6,7 @@ from dslam.place.phase import (
     aligned_many,
     block_mean,
     flip_phase,
+    masked_ncc,
     padded_fft,
     phase_correlate,
     transform_image,
@@ -113,8 +114,26 @@ def test_aligned_many_is_the_correlation_of_each_pair_at_its_own_pose():
         valid = (moved > 0) | (t > 0)
         a, b = moved[valid] - moved[valid].mean(), t[valid] - t[valid].mean()
         expected.append(float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b))))
-    assert aligned_many(q, targets, poses, 0.5).tolist() == expected
-    assert [aligned(q, t, p, 0.5) for t, p in zip(targets, poses)] == expected
+    np.testing.assert_allclose(aligned_many(q, targets, poses, 0.5), expected, rtol=0, atol=1e-6)
+    np.testing.assert_allclose([aligned(q, t, p, 0.5) for t, p in zip(targets, poses)], expected, atol=1e-6)
     assert aligned_many(q, [], np.zeros((0, 3)), 0.5).shape == (0,)
     with pytest.raises(ValueError, match="square image"):
         transform_images(np.zeros((4, 6), np.float32), poses)
+
+
+def test_the_correlation_is_over_the_pixels_either_image_holds():
+    rng = np.random.default_rng(9)
+    a = np.where(rng.random((6, 30, 30)) < 0.4, rng.random((6, 30, 30)), 0).astype(np.float32)
+    b = np.where(rng.random((6, 30, 30)) < 0.4, rng.random((6, 30, 30)), 0).astype(np.float32)
+    a[2, :5, :5] = b[2, :5, :5] = -0.5  # held by neither (not above 0): left out of both images
+    a[3], b[3] = 0, 0
+    a[3, 0, :4], b[3, 1, :5] = 1, 1  # 9 pixels held in all: too few
+    expected = []
+    for x, y in zip(a.astype(np.float64), b.astype(np.float64)):  # written out, centred, in float64
+        valid = (x > 0) | (y > 0)
+        u, v = x[valid] - x[valid].mean(), y[valid] - y[valid].mean()
+        expected.append(u @ v / np.sqrt((u @ u) * (v @ v)) if valid.sum() >= 10 else 0.0)
+    got = masked_ncc(a, b)
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
+    assert got[3] == 0.0 and masked_ncc(a[3:4], b[3:4], min_pixels=9)[0] != 0.0
+    assert masked_ncc(a[:1], a[:1])[0] == pytest.approx(1.0)  # an image with itself

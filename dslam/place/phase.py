@@ -44,26 +44,30 @@ def transform_images(img: np.ndarray, poses: np.ndarray) -> np.ndarray:
         raise ValueError(f"transform_images: a square image is needed, not one of shape {img.shape}")
     n = img.shape[0]
     c = np.array([n / 2 - 0.5, n / 2 - 0.5])
-    M, offset = np.empty((len(poses), 2, 2)), np.empty((len(poses), 2))
-    for k, (yaw, tx, ty) in enumerate(poses):
-        cs, sn = np.cos(yaw), np.sin(yaw)
-        # input (row, col) = M @ output (row, col) + offset: input_xy = R(-yaw) (output_xy - t)
-        M[k] = [[cs, -sn], [sn, cs]]
-        offset[k] = c - M[k] @ (c + np.array([ty, tx]))
+    poses = np.asarray(poses, np.float64).reshape(-1, 3)
+    cs, sn = np.cos(poses[:, 0]), np.sin(poses[:, 0])
+    # input (row, col) = M @ output (row, col) + offset: input_xy = R(-yaw) (output_xy - t)
+    M = np.stack([np.stack([cs, -sn], 1), np.stack([sn, cs], 1)], 1)  # (m, 2, 2)
+    moved_centre = c + poses[:, [2, 1]]  # c + (ty, tx)
+    # one matrix product a pose, as the single-pose code wrote it: a batched product (or einsum) rounds a
+    # quarter of the offsets differently in the last bit
+    offset = np.array([c - M[k] @ moved_centre[k] for k in range(len(poses))]).reshape(-1, 2)
     g = np.arange(n, dtype=np.float64)
     # as scipy's C loop sums them: (offset + row M[0, 0]) + col M[0, 1], likewise for the column
     rows = (offset[:, 0, None, None] + M[:, 0, 0, None, None] * g[:, None]) + M[:, 0, 1, None, None] * g
     cols = (offset[:, 1, None, None] + M[:, 1, 0, None, None] * g[:, None]) + M[:, 1, 1, None, None] * g
-    inside = (rows >= 0) & (rows <= n - 1)
-    inside &= (cols >= 0) & (cols <= n - 1)
-    sel = np.flatnonzero(inside)  # only these pixels take a value; the others stay 0
-    rows, cols = rows.reshape(-1)[sel], cols.reshape(-1)[sel]
+    rows, cols = rows.reshape(-1), cols.reshape(-1)
+    # a pixel takes a value only if its source point lies inside the image and one of the four source
+    # pixels it reads is not 0 (a bird's-eye image is mostly unknown, 0, and zero outside its disk: a third
+    # less work for a batch); both tests on every pixel, then one selection
+    taken = (rows >= 0) & (rows <= n - 1)
+    taken &= (cols >= 0) & (cols <= n - 1)
     r0, c0 = np.floor(rows), np.floor(cols)
-    i = r0.astype(np.intp) * n + c0.astype(np.intp)
-    # a pixel whose four source pixels are all 0 stays 0 (a bird's-eye image is mostly unknown, 0, and
-    # zero outside its disk: a third less work for a batch)
-    live = _live(img)[i]
-    sel, rows, cols, r0, c0, i = sel[live], rows[live], cols[live], r0[live], c0[live], i[live]
+    # a source pixel for every pixel, 0 for those outside (or not finite), so the lookup stays in the image
+    i = np.where(taken, r0, 0).astype(np.intp) * n + np.where(taken, c0, 0).astype(np.intp)
+    taken &= _live(img)[i]
+    sel = np.flatnonzero(taken)  # only these pixels take a value; the others stay 0
+    rows, cols, r0, c0, i = rows[sel], cols[sel], r0[sel], c0[sel], i[sel]
     wr0, wc0 = 1.0 - (rows - r0), 1.0 - (cols - c0)  # scipy's order-1 weights: the second is 1 - the first
     wr1, wc1 = 1.0 - wr0, 1.0 - wc0
     # on the last row or column the second neighbour has weight 0: any pixel of the image will do
@@ -152,16 +156,30 @@ def aligned(query_image: np.ndarray, target_image: np.ndarray, xyyaw: np.ndarray
 
 def aligned_many(query_image: np.ndarray, target_images, xyyaws: np.ndarray, cell_m: float) -> np.ndarray:
     """:func:`aligned` of one query image against each target image at its own pose (``xyyaws`` (m, 3)),
-    the moves in one batch (:func:`transform_images`)."""
+    the moves in one batch (:func:`transform_images`) and the correlations too (:func:`masked_ncc`)."""
     xyyaws = np.asarray(xyyaws, float).reshape(-1, 3)
+    if not len(xyyaws):
+        return np.zeros(0)
     moved = transform_images(query_image, np.c_[xyyaws[:, 2], xyyaws[:, 0] / cell_m, xyyaws[:, 1] / cell_m])
-    return np.array([_ncc(a, b) for a, b in zip(moved, target_images)])
+    return masked_ncc(moved, np.stack([np.asarray(t, np.float32) for t in target_images]))
 
 
-def _ncc(moved: np.ndarray, target_image: np.ndarray) -> float:
-    valid = (moved > 0) | (target_image > 0)
-    a, b = moved[valid], target_image[valid]
-    if a.size < 10:
-        return 0.0
-    a, b = a - a.mean(), b - b.mean()
-    return float(a @ b / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-12))
+def masked_ncc(a: np.ndarray, b: np.ndarray, min_pixels: int = 10) -> np.ndarray:
+    """Normalised cross-correlation of each pair of images ``a[k]``, ``b[k]`` (two (m, ...) stacks) over
+    the pixels where either is above 0; 0 for a pair with fewer than ``min_pixels`` such pixels.
+
+    From the pairs' sums over those pixels, in float64 and all pairs at once: cov / sqrt(var_a var_b) with
+    cov = sum(ab) - sum(a) sum(b) / n and var = sum(a^2) - sum(a)^2 / n. One pair at a time, centring the
+    selected pixels in float32, was most of a place query's verification and agreed to about 1e-7."""
+    m = len(a)
+    a, b = a.reshape(m, -1), b.reshape(m, -1)
+    valid = (a > 0) | (b > 0)
+    n = np.count_nonzero(valid, axis=1)
+    a = np.where(valid, a.astype(np.float64), 0.0)
+    b = np.where(valid, b.astype(np.float64), 0.0)
+    sa, sb = a.sum(axis=1), b.sum(axis=1)
+    per = np.maximum(n, 1)
+    cov = np.einsum("ij,ij->i", a, b) - sa * sb / per
+    var_a = np.maximum(np.einsum("ij,ij->i", a, a) - sa * sa / per, 0.0)
+    var_b = np.maximum(np.einsum("ij,ij->i", b, b) - sb * sb / per, 0.0)
+    return np.where(n >= min_pixels, cov / np.maximum(np.sqrt(var_a * var_b), 1e-12), 0.0)
