@@ -8,7 +8,7 @@ from dslam.frontend.keyframes import KeyframeSelector
 from dslam.frontend.submaps import height_grid
 from dslam.grids.heightgrid import GridParams, height_above_ground
 from dslam.mapping.dynamic import MotionFilter, MotionFilterParams
-from dslam.mapping.rangeimage import RangeImage, RangeImageParams, _pixels
+from dslam.mapping.rangeimage import RangeImage, RangeImageParams, _pixels, evidence_many
 from tests.helpers import box_mesh, scan_meshes, street_scene
 
 
@@ -89,6 +89,27 @@ def test_a_scan_tells_free_occupied_or_nothing_of_a_place():
     free, occupied = RangeImage(_wall_at(20.0)).evidence(np.array([[10.0, 0, 0], [20.0, 0, 0], [30.0, 0, 0]]))
     assert free.tolist() == [True, False, False]  # in front of the wall
     assert occupied.tolist() == [False, True, False]  # on it; behind it, hidden: nothing
+
+
+def test_a_batch_of_scans_tells_what_each_scan_tells_alone():
+    rng = np.random.default_rng(3)
+    low = _wall_at(20.0)
+    low[:, 2] -= 1.5  # its beams are other elevation rows than the first wall's
+    scans = [RangeImage(_wall_at(20.0)), RangeImage(low), RangeImage(np.zeros((0, 3))),
+             RangeImage(_wall_at(12.0) @ np.diag([1.0, -1.0, 1.0]))]
+    points = [rng.uniform([-35, -8, -3], [35, 8, 2], (n, 3)) for n in (500, 0, 300, 800)]
+    points[0][:3] = [[10.0, 0, 0], [20.0, 0, 0], [30.0, 0, 0]]  # free, occupied, hidden
+    points[3][:2] = [[6.0, 1.0, 0.0], [12.0, 1.0, 0.0]]  # before the last wall, on it
+    batch = evidence_many(scans, points)
+    alone = [s.evidence(p) for s, p in zip(scans, points)]
+    assert len(batch) == 4 and [len(f) for f, _ in batch] == [500, 0, 300, 800]
+    for (f, o), (fa, oa) in zip(batch, alone):
+        assert np.array_equal(f, fa) and np.array_equal(o, oa)
+    assert batch[0][0][:3].tolist() == [True, False, False] and batch[0][1][:3].tolist() == [False, True, False]
+    assert batch[3][0][0] and batch[3][1][1] and not batch[2][0].any()  # each scan's own wall; none seen
+    assert evidence_many([], []) == []
+    with pytest.raises(ValueError, match="share their parameters"):
+        evidence_many([scans[0], RangeImage(low, RangeImageParams(margin_m=1.0))], points[:2])
 
 
 def test_a_place_seen_occupied_more_often_than_free_is_kept():

@@ -46,9 +46,9 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from dslam.core.geometry import inv, transform_points
-from dslam.core.parallel import thread_map
+from dslam.core.parallel import current_threads, thread_map
 from dslam.mapping.clusters import promote_by_cluster
-from dslam.mapping.rangeimage import RangeImage, RangeImageParams
+from dslam.mapping.rangeimage import RangeImage, RangeImageParams, evidence_many
 
 
 class MotionFilterParams(BaseModel):
@@ -142,15 +142,17 @@ class MotionFilter:
             tests += [(s, far) for s, g in zip(self._scans, gap) if p.window_frames < g <= p.far_window_frames
                       and s.index % p.far_stride_frames == 0 and len(far)]
 
-        # the scans' tests are independent: on the caller's threads (dslam.core.parallel), summed in order
-        def evidence(test):
-            s, rows = test
-            T_s_kf = inv(s.T_odom_lidar) @ kf.T_odom_lidar
-            return rows, s.image.evidence(transform_points(T_s_kf, cloud[rows]))
+        # the scans' tests in batches (evidence_many), one for each of the caller's threads
+        # (dslam.core.parallel), the points moved into each scan's frame first; counts, so any order
+        def evidence(batch):
+            moved = [transform_points(inv(s.T_odom_lidar) @ kf.T_odom_lidar, cloud[r]) for s, r in batch]
+            return list(zip(batch, evidence_many([s.image for s, _ in batch], moved)))
 
-        for rows, (f, o) in thread_map(evidence, tests):
-            free[rows] += f
-            occupied[rows] += o
+        batches = [b for b in (tests[k::current_threads()] for k in range(current_threads())) if b]
+        for done in thread_map(evidence, batches):
+            for (_, rows), (f, o) in done:
+                free[rows] += f
+                occupied[rows] += o
         flags = (free >= self.p.min_votes) & (free > self.p.occupied_weight * occupied)
         if self.p.cluster_m is not None:
             flags = promote_by_cluster(cloud, flags, self.p.cluster_m, self.p.cluster_share)

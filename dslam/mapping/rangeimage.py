@@ -105,12 +105,32 @@ class RangeImage:
         """(free, occupied), (N,) bool each, for points (N, 3, this scan's sensor frame): the scan saw the
         point's place free (every return around it farther by the margin), or occupied (the nearest return
         around it within the margin of it). Neither: no evidence (hidden by something nearer, unknown)."""
-        i, j, r, rows, _ = _pixels(points, self.p)
-        ok = (i >= 0) & (i < rows) & (r < self.p.max_range_m) & (r > 1.0)
-        ok[ok] = self.row_of[i[ok]] >= 0
-        free, occupied = np.zeros(len(points), bool), np.zeros(len(points), bool)
-        near, rk = self.near[self.row_of[i[ok]], j[ok]], r[ok]
-        margin = self.p.margin_m + self.p.margin_per_m * rk
-        free[ok] = near > rk + margin
-        occupied[ok] = (near > 0) & (np.abs(near - rk) <= margin)
-        return free, occupied
+        return evidence_many([self], [points])[0]
+
+
+def evidence_many(images: list[RangeImage], points: list[np.ndarray]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """:meth:`RangeImage.evidence` of each ``points[k]`` (N_k, 3, in scan k's sensor frame) in
+    ``images[k]`` (all with the same parameters): the pixels of all points in one pass, then each
+    image's lookups. The same results as one call an image: a keyframe's points tested against some 30
+    scans were small arrays, each call mostly numpy's overhead per operation."""
+    if not images:
+        return []
+    p = images[0].p
+    if any(im.p != p for im in images):
+        raise ValueError("evidence_many: the range images must share their parameters")
+    sizes = np.array([len(q) for q in points])
+    ends = np.cumsum(sizes)
+    i, j, r, rows, _ = _pixels(np.concatenate(points) if len(points) > 1 else points[0], p)
+    which = np.repeat(np.arange(len(images)), sizes)  # the image each point is tested in
+    cand = np.flatnonzero((i >= 0) & (i < rows) & (r < p.max_range_m) & (r > 1.0))
+    beam = np.stack([im.row_of for im in images])[which[cand], i[cand]]  # -1 outside the image's beams
+    cand, beam = cand[beam >= 0], beam[beam >= 0]
+    free, occupied = np.zeros(len(i), bool), np.zeros(len(i), bool)
+    cut = np.searchsorted(cand, ends[:-1])  # each image's points are one run of the candidates
+    near = np.concatenate([im.near[b, jj] for im, b, jj in zip(images, np.split(beam, cut),
+                                                                 np.split(j[cand], cut))])
+    rk = r[cand]
+    margin = p.margin_m + p.margin_per_m * rk
+    free[cand] = near > rk + margin
+    occupied[cand] = (near > 0) & (np.abs(near - rk) <= margin)
+    return list(zip(np.split(free, ends[:-1]), np.split(occupied, ends[:-1])))
