@@ -280,7 +280,14 @@ verified candidate.
   coordinate at a time, the warp skipping empty pixels; [docs/map.md](../docs/map.md),
   [bench_map_steps.md](#bench_map_stepsmd)) 1.31x / 1.24x (odometry 132.4 / 223.4 s), mapping 12.5 / 19.3
   s, loops 23.1 / 24.9 s (verify 11.1 ms a query), keyframes and submaps 4.3 / 6.7 s; the same loops and
-  ATE to 0.1 mm, the map's figures to 1e-5. The
+  ATE to 0.1 mm, the map's figures to 1e-5. At 8ee2b3b (ICP scales stopping once they no longer change,
+  RING's aligned scores for a batch at once, a keyframe's dynamic-point tests in batches;
+  [docs/loops.md](../docs/loops.md), [docs/map.md](../docs/map.md)) 1.26x / 1.20x (odometry 156.0 /
+  264.3 s: the machine ran slow that hour), loops 22.7 / 24.5 s (verify 12.4 ms a query, ICP 64 ms a
+  candidate), mapping 11.9 / 18.8 s, keyframes and submaps 4.8 / 7.6 s; the same 56 + 14 loops, joint ATE
+  3.110 / 3.027 m (3.113 / 3.025 m before; median ICP error 0.079 -> 0.080 m), the map's figures to 1e-5.
+  Step by step, each `make demo` alone: the ICP stop 1.31 -> 1.29x (r0), the batched scores 1.27x, the
+  batched tests 1.26x. The
   global map holds 10.8 / 13.1 bytes a point (26.9 / 18.9 MB per km). In a networked robot the back half runs beside the
   odometry, so a scan's pose waits on none of it: [bench_latency.md](#bench_latencymd) (pose p99 1.09 / 1.00x KISS-ICP alone, 1.16 / 1.40x
   with the back half inline).
