@@ -22,7 +22,10 @@ RUNS = ROOT / "results" / "experiments"
 # 5: loop noise from the measured residuals (backend.*.loop_sigmas, issue 16).
 # 6: the rendering's separable rays (issue 15): scans change by float rounding.
 # 7: dynamic points by cluster (mapping.motion_filter.cluster_m; occupied_weight 1, issue 15).
-CACHE_EPOCH = 8
+# 8: far points against a wider window (mapping.motion_filter.far_m, issue 15).
+# 9: ICP's scales stop on small changes (loops.icp.min_change) and RING's aligned scores in float64
+#    (phase.masked_ncc): loops move by millimetres (issue 19).
+CACHE_EPOCH = 9
 
 
 @dataclass

@@ -283,7 +283,8 @@ verified candidate.
   ATE to 0.1 mm, the map's figures to 1e-5. At 8ee2b3b (ICP scales stopping once they no longer change,
   RING's aligned scores for a batch at once, a keyframe's dynamic-point tests in batches;
   [docs/loops.md](../docs/loops.md), [docs/map.md](../docs/map.md)) 1.26x / 1.20x (odometry 156.0 /
-  264.3 s: the machine ran slow that hour), loops 22.7 / 24.5 s (verify 12.4 ms a query, ICP 64 ms a
+  264.3 s: the machine ran slow that hour, 1.25x the run before it, so every figure in seconds here is
+  high and only the ratios compare), loops 22.7 / 24.5 s (verify 12.4 ms a query, ICP 64 ms a
   candidate), mapping 11.9 / 18.8 s, keyframes and submaps 4.8 / 7.6 s; the same 56 + 14 loops, joint ATE
   3.110 / 3.027 m (3.113 / 3.025 m before; median ICP error 0.079 -> 0.080 m), the map's figures to 1e-5.
   Step by step, each `make demo` alone: the ICP stop 1.31 -> 1.29x (r0), the batched scores 1.27x, the

@@ -49,7 +49,7 @@ def test_each_scale_stops_once_it_no_longer_changes():
     guess = np.array([3.0 + 0.8, -1.5 - 0.6, 0.4 + np.deg2rad(3.0)])
     err = {}
     for change in (0.0, 1e-4, 0.5):  # 0: every iteration; 0.5: stops after the first
-        r = refine(query, target, guess, IcpParams(relative_change=change))
+        r = refine(query, target, guess, IcpParams(min_change=change))
         err[change] = np.hypot(r.xyyaw[0] - 3.0, r.xyyaw[1] + 1.5)
     assert abs(err[1e-4] - err[0.0]) < 0.01 and err[1e-4] < 0.15  # the default stops where it had arrived
     assert err[0.5] > err[0.0] + 0.05  # stopping on large changes stops short

@@ -91,25 +91,44 @@ def test_a_scan_tells_free_occupied_or_nothing_of_a_place():
     assert occupied.tolist() == [False, True, False]  # on it; behind it, hidden: nothing
 
 
+def _evidence_written_out(scan: RangeImage, points: np.ndarray):
+    """A scan's evidence as one scan's test computes it, written out (the reference of the batch)."""
+    i, j, r, rows, _ = _pixels(points, scan.p)
+    ok = (i >= 0) & (i < rows) & (r < scan.p.max_range_m) & (r > 1.0)
+    ok[ok] = scan.row_of[i[ok]] >= 0
+    free, occupied = np.zeros(len(points), bool), np.zeros(len(points), bool)
+    near, rk = scan.near[scan.row_of[i[ok]], j[ok]], r[ok]
+    margin = scan.p.margin_m + scan.p.margin_per_m * rk
+    free[ok] = near > rk + margin
+    occupied[ok] = (near > 0) & (np.abs(near - rk) <= margin)
+    return free, occupied
+
+
 def test_a_batch_of_scans_tells_what_each_scan_tells_alone():
     rng = np.random.default_rng(3)
     low = _wall_at(20.0)
     low[:, 2] -= 1.5  # its beams are other elevation rows than the first wall's
     scans = [RangeImage(_wall_at(20.0)), RangeImage(low), RangeImage(np.zeros((0, 3))),
              RangeImage(_wall_at(12.0) @ np.diag([1.0, -1.0, 1.0]))]
-    points = [rng.uniform([-35, -8, -3], [35, 8, 2], (n, 3)) for n in (500, 0, 300, 800)]
+    box = ([-35, -8, -3], [35, 8, 2])
+    points = [rng.uniform(*box, (n, 3)) for n in (500, 0, 300, 800)]
+    points[1] = np.c_[rng.uniform(5, 40, 400), rng.uniform(-4, 4, 400), rng.uniform(-3, -1, 400)]
     points[0][:3] = [[10.0, 0, 0], [20.0, 0, 0], [30.0, 0, 0]]  # free, occupied, hidden
     points[3][:2] = [[6.0, 1.0, 0.0], [12.0, 1.0, 0.0]]  # before the last wall, on it
     batch = evidence_many(scans, points)
-    alone = [s.evidence(p) for s, p in zip(scans, points)]
-    assert len(batch) == 4 and [len(f) for f, _ in batch] == [500, 0, 300, 800]
-    for (f, o), (fa, oa) in zip(batch, alone):
+    assert [len(f) for f, _ in batch] == [500, 400, 300, 800]
+    for (f, o), scan, p in zip(batch, scans, points):
+        fa, oa = _evidence_written_out(scan, p)
         assert np.array_equal(f, fa) and np.array_equal(o, oa)
-    assert batch[0][0][:3].tolist() == [True, False, False] and batch[0][1][:3].tolist() == [False, True, False]
+    free0, occupied0 = batch[0]
+    assert free0[:3].tolist() == [True, False, False] and occupied0[:3].tolist() == [False, True, False]
+    assert batch[1][0].any() and batch[1][1].any()  # the low wall's own beams
     assert batch[3][0][0] and batch[3][1][1] and not batch[2][0].any()  # each scan's own wall; none seen
-    assert evidence_many([], []) == []
+    assert evidence_many([], []) == [] and len(evidence_many(scans[:1], [np.zeros((0, 3))])[0][0]) == 0
     with pytest.raises(ValueError, match="share their parameters"):
         evidence_many([scans[0], RangeImage(low, RangeImageParams(margin_m=1.0))], points[:2])
+    with pytest.raises(ValueError, match="3 range images but 1 point sets"):
+        evidence_many(scans[:3], points[:1])
 
 
 def test_a_place_seen_occupied_more_often_than_free_is_kept():

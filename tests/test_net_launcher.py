@@ -49,9 +49,9 @@ def test_two_robot_processes_exchange_submaps_and_find_loops(tmp_path):
     assert r1["loops_in_backend"] >= 1 and r1["in_shared_frame"] and "ate_joint_rmse_m" in r1
     # every delivery's latency was measured (its size is a benchmark's, experiments/bench_latency.py: a
     # loaded CI machine once took 1.4 s, so no bound on it here)
-    lat_net = r1["net"]["latency_ms"]
-    assert r1["net"]["bus"].get("BadSignature", 0) == 0 and lat_net["messages"] >= r0["keyframes"]
-    assert 0 <= lat_net["median"] <= lat_net["p95"]
+    lat_net, bus = r1["net"]["latency_ms"], r1["net"]["bus"]
+    assert bus.get("BadSignature", 0) == 0 and lat_net["messages"] == bus["delivered"] >= r0["keyframes"]
+    assert lat_net["median"] <= lat_net["p95"]
     # loops and the map ran in the worker thread beside the odometry, every scan's latency kept by part
     lat = r1["net"]["scan_latency_ms"]
     assert r1["net"]["back_half"] == "thread" and lat["scans"] == 60

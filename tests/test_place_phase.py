@@ -82,6 +82,38 @@ def test_a_stack_of_moves_is_scipys_affine_transform_bit_for_bit():
             np.testing.assert_array_equal(transform_image(img, *p), moved[k])
 
 
+def test_quarter_turns_and_half_pixel_shifts_in_bulk_match_scipy_bit_for_bit():
+    """Where the offsets' last bit decides a pixel (source points on pixel edges): a batch's offsets must
+    round as one pose's M @ v does."""
+    rng = np.random.default_rng(12)
+    for n in (4, 9, 10, 17):
+        img = rng.random((n, n)).astype(np.float32) + 0.1
+        k = rng.integers(-8, 9, 3000)
+        poses = np.c_[k * np.pi / 4, rng.integers(-2 * n, 2 * n, (3000, 2)) / 2.0]
+        poses[0] = [-5 * np.pi / 4, 2.5, 0.5]  # where an einsum's offset (one bit off) moves a pixel (n = 10)
+        moved = transform_images(img, poses)
+        for m, p in enumerate(poses):
+            np.testing.assert_array_equal(moved[m], _scipy_move(img, *p))
+
+
+def test_the_offsets_of_a_batch_round_as_one_pose_alone():
+    from dslam.place.phase import _offsets
+
+    rng = np.random.default_rng(13)
+    yaw, t, c = rng.uniform(-7, 7, 20000), rng.uniform(-60, 60, (20000, 2)), np.array([49.5, 49.5])
+    M = np.stack([np.stack([np.cos(yaw), -np.sin(yaw)], 1), np.stack([np.sin(yaw), np.cos(yaw)], 1)], 1)
+    one_by_one = np.array([c - M[k] @ (c + t[k]) for k in range(len(t))])
+    np.testing.assert_array_equal(_offsets(c, M, c + t), one_by_one)
+
+
+def test_poses_must_be_a_stack_of_three():
+    img = np.ones((8, 8), np.float32)
+    assert transform_images(img, np.zeros((0, 3))).shape == (0, 8, 8)
+    for bad in (np.zeros((3, 4)), np.zeros((2, 2, 3)), np.zeros(3)):
+        with pytest.raises(ValueError, match=r"poses of shape \(m, 3\)"):
+            transform_images(img, bad)
+
+
 def test_moves_of_a_mostly_empty_image_skip_its_empty_parts_and_still_match_scipy():
     """Bird's-eye images are mostly 0 (unknown cells, outside the disk): the warp reads only where a
     source pixel is not 0, single pixels and edges of the image included."""
@@ -137,3 +169,17 @@ def test_the_correlation_is_over_the_pixels_either_image_holds():
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
     assert got[3] == 0.0 and masked_ncc(a[3:4], b[3:4], min_pixels=9)[0] != 0.0
     assert masked_ncc(a[:1], a[:1])[0] == pytest.approx(1.0)  # an image with itself
+    assert masked_ncc(np.zeros((0, 5, 5)), np.zeros((0, 5, 5))).shape == (0,)
+
+
+def test_an_image_flat_over_the_pixels_scores_nothing():
+    """A flat image has no structure to align (its variance is rounding alone): 0, never a score beyond
+    [-1, 1] from dividing rounding by rounding."""
+    c = np.arange(40) - 19.5
+    disk = (c[:, None] ** 2 + c[None, :] ** 2 < 300).astype(np.float32)
+    rng = np.random.default_rng(10)
+    textured = np.where(disk > 0, rng.random((40, 40)), 0).astype(np.float32)
+    for level in (0.3, 0.55, 3.3153618293505334, 7.3, 123.456):  # 3.31...: a rounding residue above 0
+        flat = level * disk
+        got = masked_ncc(np.stack([flat, flat, textured]), np.stack([flat, 0.9 * disk, flat]))
+        assert got.tolist() == [0.0, 0.0, 0.0], level

@@ -6,11 +6,12 @@ are vertical point planes. open3d's point-to-plane ICP aligns the query columns 
 from the coarse guess over shrinking correspondence distances; the result is projected to SE(2), since
 heights above the local ground carry no absolute height.
 
-Each scale stops after ``max_iterations`` or once fitness and inlier RMSE change by less than
-``relative_change`` (a share) between iterations. open3d's default, 1e-6, kept iterating on sub-millimetre
-steps: on 36 pairs of simulated KITTI-08 keyframes (``realism: kitti``, guesses 1.5 m and 3 degrees off)
-1e-4 took the two scales from 38 to 26 ms with the same median error (0.083 m; 90th percentile 0.188 ->
-0.189 m).
+Each scale stops after ``max_iterations`` or once, from one iteration to the next, the fitness (share of
+query points matched) changes by less than ``min_change`` and the inlier RMSE by less than ``min_change``
+metres (open3d's ``relative_fitness`` and ``relative_rmse``, which compare these absolute differences).
+open3d's default, 1e-6, kept iterating on sub-millimetre steps: on 36 pairs of simulated KITTI-08
+keyframes (``realism: kitti``, guesses 1.5 m and 3 degrees off) 1e-4 took the two scales from 38 to
+26 ms with the same median error (0.083 m; 90th percentile 0.188 -> 0.189 m).
 """
 
 from __future__ import annotations
@@ -29,8 +30,8 @@ class IcpParams(BaseModel):
     model_config = ConfigDict(extra="forbid")
     distances_m: list[float] = Field(default_factory=lambda: [2.0, 0.75], min_length=1)
     max_iterations: int = Field(20, ge=1)
-    relative_change: float = Field(1e-4, ge=0, description="a scale stops once fitness and inlier RMSE "
-                                   "change by less than this share from one iteration to the next")
+    min_change: float = Field(1e-4, ge=0, description="a scale stops once the fitness (a share) and the "
+                              "inlier RMSE (m) each change by less than this from one iteration to the next")
     min_fitness: float = Field(0.5, ge=0, le=1, description="share of query points matched at the last scale")
     column_step_m: float = Field(1.0, gt=0)
     column_cap_m: float = Field(8.0, gt=0)
@@ -99,8 +100,8 @@ def refine(query: HeightGrid, target: HeightGrid | o3d.geometry.PointCloud, gues
         result = o3d.pipelines.registration.registration_icp(
             source, target_pc, d, T,
             o3d.pipelines.registration.TransformationEstimationPointToPlane(),
-            o3d.pipelines.registration.ICPConvergenceCriteria(relative_fitness=p.relative_change,
-                                                              relative_rmse=p.relative_change,
+            o3d.pipelines.registration.ICPConvergenceCriteria(relative_fitness=p.min_change,
+                                                              relative_rmse=p.min_change,
                                                               max_iteration=p.max_iterations),
         )
         T = planar(np.asarray(result.transformation))

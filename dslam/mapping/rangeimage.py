@@ -113,6 +113,8 @@ def evidence_many(images: list[RangeImage], points: list[np.ndarray]) -> list[tu
     ``images[k]`` (all with the same parameters): the pixels of all points in one pass, then each
     image's lookups. The same results as one call an image: a keyframe's points tested against some 30
     scans were small arrays, each call mostly numpy's overhead per operation."""
+    if len(images) != len(points):
+        raise ValueError(f"evidence_many: {len(images)} range images but {len(points)} point sets")
     if not images:
         return []
     p = images[0].p

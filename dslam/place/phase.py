@@ -44,14 +44,14 @@ def transform_images(img: np.ndarray, poses: np.ndarray) -> np.ndarray:
         raise ValueError(f"transform_images: a square image is needed, not one of shape {img.shape}")
     n = img.shape[0]
     c = np.array([n / 2 - 0.5, n / 2 - 0.5])
-    poses = np.asarray(poses, np.float64).reshape(-1, 3)
+    poses = np.asarray(poses, np.float64)
+    if poses.ndim != 2 or poses.shape[1] != 3:
+        raise ValueError(f"transform_images: poses of shape (m, 3) are needed, not {poses.shape}")
     cs, sn = np.cos(poses[:, 0]), np.sin(poses[:, 0])
     # input (row, col) = M @ output (row, col) + offset: input_xy = R(-yaw) (output_xy - t)
     M = np.stack([np.stack([cs, -sn], 1), np.stack([sn, cs], 1)], 1)  # (m, 2, 2)
     moved_centre = c + poses[:, [2, 1]]  # c + (ty, tx)
-    # one matrix product a pose, as the single-pose code wrote it: a batched product (or einsum) rounds a
-    # quarter of the offsets differently in the last bit
-    offset = np.array([c - M[k] @ moved_centre[k] for k in range(len(poses))]).reshape(-1, 2)
+    offset = _offsets(c, M, moved_centre)
     g = np.arange(n, dtype=np.float64)
     # as scipy's C loop sums them: (offset + row M[0, 0]) + col M[0, 1], likewise for the column
     rows = (offset[:, 0, None, None] + M[:, 0, 0, None, None] * g[:, None]) + M[:, 0, 1, None, None] * g
@@ -81,6 +81,13 @@ def transform_images(img: np.ndarray, poses: np.ndarray) -> np.ndarray:
     out = np.zeros(len(poses) * n * n, np.float32)
     out[sel] = value
     return out.reshape(len(poses), n, n)
+
+
+def _offsets(c: np.ndarray, M: np.ndarray, moved_centre: np.ndarray) -> np.ndarray:
+    """c - M[k] @ moved_centre[k] for each pose k ((m, 2)), rounded as one pose's matrix product rounds it
+    (the batched product does; einsum, or the sums written out, round a quarter of the offsets differently
+    in the last bit, which moves a source point on a pixel's edge to the other side)."""
+    return c - (M @ moved_centre[:, :, None])[:, :, 0]
 
 
 def _live(img: np.ndarray) -> np.ndarray:
@@ -164,22 +171,33 @@ def aligned_many(query_image: np.ndarray, target_images, xyyaws: np.ndarray, cel
     return masked_ncc(moved, np.stack([np.asarray(t, np.float32) for t in target_images]))
 
 
+FLAT = 1e-10  # an image whose variance over the pixels is below this share of its sum of squares is flat
+
+
 def masked_ncc(a: np.ndarray, b: np.ndarray, min_pixels: int = 10) -> np.ndarray:
     """Normalised cross-correlation of each pair of images ``a[k]``, ``b[k]`` (two (m, ...) stacks) over
-    the pixels where either is above 0; 0 for a pair with fewer than ``min_pixels`` such pixels.
+    the pixels where either is above 0, in [-1, 1]; 0 for a pair with fewer than ``min_pixels`` such pixels
+    or with an image flat over them (no structure to align).
 
     From the pairs' sums over those pixels, in float64 and all pairs at once: cov / sqrt(var_a var_b) with
     cov = sum(ab) - sum(a) sum(b) / n and var = sum(a^2) - sum(a)^2 / n. One pair at a time, centring the
-    selected pixels in float32, was most of a place query's verification and agreed to about 1e-7."""
+    selected pixels in float32, was most of a place query's verification; the two agree within 1e-6 on
+    images with structure (3.3e-7 on 708 pairs of the demo's). The one-pass variance of a flat image is
+    rounding alone, up to about 1e-13 of sum(a^2): below ``FLAT`` of it an image counts as flat."""
     m = len(a)
+    if m == 0:
+        return np.zeros(0)
     a, b = a.reshape(m, -1), b.reshape(m, -1)
     valid = (a > 0) | (b > 0)
     n = np.count_nonzero(valid, axis=1)
     a = np.where(valid, a.astype(np.float64), 0.0)
     b = np.where(valid, b.astype(np.float64), 0.0)
     sa, sb = a.sum(axis=1), b.sum(axis=1)
+    saa, sbb = np.einsum("ij,ij->i", a, a), np.einsum("ij,ij->i", b, b)
     per = np.maximum(n, 1)
     cov = np.einsum("ij,ij->i", a, b) - sa * sb / per
-    var_a = np.maximum(np.einsum("ij,ij->i", a, a) - sa * sa / per, 0.0)
-    var_b = np.maximum(np.einsum("ij,ij->i", b, b) - sb * sb / per, 0.0)
-    return np.where(n >= min_pixels, cov / np.maximum(np.sqrt(var_a * var_b), 1e-12), 0.0)
+    var_a, var_b = saa - sa * sa / per, sbb - sb * sb / per
+    ok = (n >= min_pixels) & (var_a > FLAT * saa) & (var_b > FLAT * sbb)
+    score = cov / np.sqrt(np.where(ok, var_a * var_b, 1.0))
+    return np.where(ok, np.clip(score, -1.0, 1.0), 0.0)
+
