@@ -181,7 +181,7 @@ def masked_ncc(a: np.ndarray, b: np.ndarray, min_pixels: int = 10) -> np.ndarray
 
     From the pairs' sums over those pixels, in float64 and all pairs at once: cov / sqrt(var_a var_b) with
     cov = sum(ab) - sum(a) sum(b) / n and var = sum(a^2) - sum(a)^2 / n. One pair at a time, centring the
-    selected pixels in float32, was most of a place query's verification; the two agree within 1e-6 on
+    selected pixels in float32, was a sixth of a place query's verification; the two agree within 1e-6 on
     images with structure (3.3e-7 on 708 pairs of the demo's). The one-pass variance of a flat image is
     rounding alone, up to about 1e-13 of sum(a^2): below ``FLAT`` of it an image counts as flat."""
     m = len(a)
