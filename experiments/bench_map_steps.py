@@ -29,7 +29,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-from common import RESULTS, ROOT, RUNS, command_line, publish  # noqa: E402
+from common import RESULTS, ROOT, RUNS, command_line, publish, worktree  # noqa: E402
 
 STEPS = ("motion filter", "voxel filter", "grids")
 
@@ -152,22 +152,11 @@ def main(argv=None) -> None:
         print(json.dumps(time_steps(a.worker, a.config, a.overrides)))
         return
     cache = render(a.config, a.start, a.frames, a.overrides, a.cache)
-    with tempfile.TemporaryDirectory() as tmp:
-        other = a.against
-        if a.baseline:
-            other = Path(tmp) / "baseline"
-            done = subprocess.run(["git", "worktree", "add", "-f", "--detach", str(other), a.baseline],
-                                  cwd=ROOT, capture_output=True, text=True, check=False)
-            if done.returncode != 0:
-                raise SystemExit(f"--baseline {a.baseline}: git worktree add failed "
-                                 f"({(done.stderr.strip().splitlines() or ['?'])[-1]})")
+    with tempfile.TemporaryDirectory() as tmp, worktree(a.baseline, Path(tmp) / "baseline") as base:
+        other = base or a.against
         if other is not None and not (other / "dslam" / "__init__.py").is_file():
             raise SystemExit(f"{other}: not a checkout of dslam (no dslam/__init__.py)")
-        try:
-            text = side_by_side(ROOT, other, a.label or str(a.baseline or other), cache, a)
-        finally:
-            if a.baseline:
-                subprocess.run(["git", "worktree", "remove", "--force", str(other)], cwd=ROOT, check=False)
+        text = side_by_side(ROOT, other, a.label or str(a.baseline or other), cache, a)
     publish(a.out, "bench_map_steps", text)
 
 

@@ -23,7 +23,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-from common import RESULTS, ROOT, command_line, publish  # noqa: E402
+from common import RESULTS, ROOT, command_line, publish, worktree  # noqa: E402
 from merge_trials import make_trial  # noqa: E402
 
 from dslam.io.grid_files import TEXT_FREE, TEXT_OCCUPIED, TEXT_UNKNOWN, read_grid  # noqa: E402
@@ -59,22 +59,14 @@ def timed(code: Path, a: Path, b: Path, out: Path) -> tuple[float, float, tuple[
 
 
 def table(baseline: str | None, reps: int, command: str) -> str:
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp, worktree(baseline, Path(tmp) / "base") as base:
         tmp = Path(tmp)
         a, b = pair(tmp)
-        codes = {"this checkout": ROOT}
-        if baseline:
-            subprocess.run(["git", "worktree", "add", "-f", "--detach", str(tmp / "base"), baseline],
-                           cwd=ROOT, check=True, capture_output=True)
-            codes[f"at {baseline}"] = tmp / "base"
+        codes = {"this checkout": ROOT} | ({f"at {baseline}": base} if base is not None else {})
         times = {k: [] for k in codes}
-        try:
-            for _ in range(reps):
-                for label, code in codes.items():
-                    times[label].append(timed(code, a, b, tmp / "out"))
-        finally:
-            if baseline:
-                subprocess.run(["git", "worktree", "remove", "--force", str(tmp / "base")], cwd=ROOT)
+        for _ in range(reps):
+            for label, code in codes.items():
+                times[label].append(timed(code, a, b, tmp / "out"))
     rows = [f"# dslam merge-grids as a whole command\n\n`{command}`\n",
             f"A 540 x 540 pair cut from the Intel map (B turned by 30 degrees), {reps} runs each, "
             "alternating.\n",

@@ -5,7 +5,10 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -169,3 +172,21 @@ def publish(out: Path, name: str, text: str) -> None:
     out.mkdir(parents=True, exist_ok=True)
     (out / f"{name}.md").write_text(text)
     print(text)
+
+
+@contextmanager
+def worktree(rev: str | None, folder: Path) -> Iterator[Path | None]:
+    """A checkout of git revision ``rev`` at ``folder`` for the block (a temporary git worktree, removed
+    after it), for timing an older tree beside this one; None when ``rev`` is None."""
+    if rev is None:
+        yield None
+        return
+    done = subprocess.run(["git", "worktree", "add", "-f", "--detach", str(folder), rev], cwd=ROOT,
+                          capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise SystemExit(f"--baseline {rev}: git worktree add failed "
+                         f"({(done.stderr.strip().splitlines() or ['?'])[-1]})")
+    try:
+        yield folder
+    finally:
+        subprocess.run(["git", "worktree", "remove", "--force", str(folder)], cwd=ROOT, check=False)

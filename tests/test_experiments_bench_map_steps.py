@@ -1,11 +1,15 @@
 """The map-steps benchmark on a tiny simulated input, this tree against itself."""
 
+import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
 
 import bench_map_steps  # noqa: E402
+import common  # noqa: E402
 
 from tests.test_cli import _tiny_config  # noqa: E402
 
@@ -40,3 +44,16 @@ def test_a_path_that_is_no_checkout_is_refused_in_one_line(tmp_path):
     with pytest.raises(SystemExit, match="not a checkout of dslam"):
         bench_map_steps.main(["--config", "tiny.yaml", "--start", "0", "--frames", "1", "--cache", str(cache),
                               "--against", str(tmp_path / "nowhere"), "--out", str(tmp_path)])
+
+
+@pytest.mark.skipif(subprocess.run(["git", "-C", str(common.ROOT), "rev-parse", "HEAD"],
+                                   capture_output=True).returncode != 0, reason="needs a git checkout")
+def test_a_baseline_revision_is_checked_out_for_the_block_only(tmp_path):
+    with common.worktree("HEAD", tmp_path / "base") as base:
+        assert base == tmp_path / "base" and (base / "dslam" / "__init__.py").is_file()
+    assert not (tmp_path / "base").exists()  # removed after the block
+    with common.worktree(None, tmp_path / "none") as base:
+        assert base is None
+    with pytest.raises(SystemExit, match="--baseline no-such-rev: git worktree add failed"):
+        with common.worktree("no-such-rev", tmp_path / "bad"):
+            pass

@@ -148,7 +148,8 @@ class MotionFilter:
             moved = [transform_points(inv(s.T_odom_lidar) @ kf.T_odom_lidar, cloud[r]) for s, r in batch]
             return list(zip(batch, evidence_many([s.image for s, _ in batch], moved)))
 
-        batches = [b for b in (tests[k::current_threads()] for k in range(current_threads())) if b]
+        n = current_threads()
+        batches = [b for b in (tests[k::n] for k in range(n)) if b]
         for done in thread_map(evidence, batches):
             for (_, rows), (f, o) in done:
                 free[rows] += f
