@@ -28,7 +28,9 @@ RUNS = ROOT / "results" / "experiments"
 # 8: far points against a wider window (mapping.motion_filter.far_m, issue 15).
 # 9: ICP's scales stop on small changes (loops.icp.min_change) and RING's aligned scores in float64
 #    (phase.masked_ncc): loops move by millimetres (issue 19).
-CACHE_EPOCH = 9
+# 10: a pair of two robots' keyframes verified once, by the newer one's robot, which sends the loop
+#     (loops.verify: newer, issue 19); queries are recorded both ways, in a new format.
+CACHE_EPOCH = 10
 
 
 @dataclass

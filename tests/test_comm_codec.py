@@ -231,3 +231,43 @@ def test_a_signalling_nan_in_the_covariance_is_refused_without_a_warning():
         warnings.simplefilter("error")
         with pytest.raises(DecodeError, match="covariance is not finite"):
             decode(data)
+
+
+def _loop(**kw):
+    from dslam.comm.messages import LoopClosure
+
+    args = {"receiver": "r0", "receiver_kf": 7, "xyyaw": np.array([2.5, -1.25, 3.0]), "fitness": 0.625} | kw
+    return LoopClosure(_header(), **args)
+
+
+def test_a_loop_travels_in_version_4_with_its_sender_keyframe_in_the_header():
+    data = encode(_loop())
+    assert data[4] == 4 and data[5] == 4  # version, kind
+    back = decode(data)
+    assert (back.receiver, back.receiver_kf, back.fitness) == ("r0", 7, 0.625)
+    assert np.array_equal(back.xyyaw, [2.5, -1.25, 3.0]) and back.header.keyframe_id == 42
+    turned = decode(encode(_loop(xyyaw=np.array([0.0, 0.0, 3 * np.pi / 2]))))
+    assert turned.xyyaw[2] == pytest.approx(-np.pi / 2)  # yaw goes wrapped
+    old = bytearray(data)
+    old[4] = 3  # a version 3 robot knows no loops: the kind is refused as unknown in that version
+    with pytest.raises(MalformedMessage, match="unknown message kind 4 in version 3"):
+        decode(_resign(bytes(old)))
+
+
+def test_a_loop_off_its_range_or_with_bytes_beyond_its_fields_is_refused():
+    for loop, error, why in ((_loop(xyyaw=np.array([np.nan, 0.0, 0.0])), MalformedMessage, "not finite"),
+                             (_loop(fitness=float("inf")), MalformedMessage, "not finite"),
+                             (_loop(xyyaw=np.array([0.0, 2e3, 0.0])), LimitExceeded, "loop offset"),
+                             (_loop(fitness=1.5), MalformedMessage, "fitness 1.5 out of range")):
+        with pytest.raises(error, match=why):
+            decode(encode(loop))
+    data = encode(_loop())
+    body = data[:-4] + b"\x00"
+    body = body[:8] + struct.pack("<I", struct.unpack_from("<I", body, 8)[0] + 1) + body[12:]
+    with pytest.raises(MalformedMessage, match="1 bytes beyond its fields"):
+        decode(body + struct.pack("<I", zlib.crc32(body)))
+    yaw_at = len(data) - 4 - 12  # yaw f64, fitness f32, then the checksum
+    bad = bytearray(data)
+    bad[yaw_at:yaw_at + 8] = struct.pack("<d", 4.0)
+    with pytest.raises(MalformedMessage, match="yaw 4 rad"):
+        decode(_resign(bytes(bad)))

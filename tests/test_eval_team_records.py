@@ -31,7 +31,9 @@ def test_accepted_loops_are_listed_and_counted_without_ground_truth(no_truth_run
     loops = s["loops"]
     inter = [r for r in rows if r["kind"] == "inter"]
     assert inter and len(inter) == loops["accepted"] and len(rows) - len(inter) == loops["intra"]["accepted"]
-    assert loops["candidates"] >= loops["accepted"] and "true_positive" not in loops
+    # a loop is accepted from our candidates or from those a peer verified for us and sent
+    assert loops["candidates"] + loops["received"] >= loops["accepted"] and "true_positive" not in loops
+    assert loops["received"] > 0  # loops.verify: newer, the default: each pair verified by one robot
     assert all(r["robot_t_s"] and r["peer_t_s"] and float(r["icp_fitness"]) > 0 for r in inter)
     accepted = {r: len(v["loops_accepted"]) for r, v in s["robots"].items()}
     assert sum(accepted.values()) == len(rows)  # what each robot's back end holds, listed once

@@ -2,7 +2,7 @@ import numpy as np
 
 from dslam.core.geometry import inv, se2_to_T, transform_points
 from dslam.eval.loops import planar_error
-from dslam.loops.detector import LoopDetector, LoopParams, PlaceDescriptor
+from dslam.loops.detector import LoopDetector, LoopParams, PlaceDescriptor, VerifyRule
 from tests.helpers import box_scene, grid_seen_from
 
 SCENE = box_scene(5, n_boxes=90, extent=120.0)
@@ -23,26 +23,26 @@ def _local(T):
 def test_detector_finds_true_loops_between_two_robots():
     A, B = _robot_poses()
     T_odomB_world = se2_to_T(7.0, -3.0, 0.7)  # B's odometry frame is unknown to A
-    det = LoopDetector(LoopParams())
+    det = LoopDetector(LoopParams(verify=VerifyRule.BOTH))  # alone, it verifies every pair
     for k, T in enumerate(A):
-        det.add_own(k, grid_seen_from(SCENE, T), T, _local(T))
+        det.add_own(k, grid_seen_from(SCENE, T), T, _local(T), t=k)
     for k, T in enumerate(B):
-        det.add_peer("b", k, grid_seen_from(SCENE, T), T_odomB_world @ T)
+        det.add_peer("b", k, grid_seen_from(SCENE, T), T_odomB_world @ T, t=k)
     loops = det.accepted("b")
     assert len(loops) >= 10
     for loop in loops:
         t, y = planar_error(loop.T_own_peer, inv(A[loop.i]) @ B[loop.j])
         assert t < 0.3 and y < 0.5
-    assert len([q for q in det.queries if q.peer == "b"]) == 20 and det.timing_ms["descriptor"]
+    assert len([q for q in det.queries if q.robot == "b"]) == 20 and det.timing_ms["descriptor"]
 
 
 def test_scan_context_detector_runs_on_the_same_interface():
     A, B = _robot_poses()
-    det = LoopDetector(LoopParams(descriptor=PlaceDescriptor.SCAN_CONTEXT))
+    det = LoopDetector(LoopParams(descriptor=PlaceDescriptor.SCAN_CONTEXT, verify=VerifyRule.BOTH))
     for k, T in enumerate(A[:6]):
-        det.add_own(k, grid_seen_from(SCENE, T), T, _local(T))
+        det.add_own(k, grid_seen_from(SCENE, T), T, _local(T), t=k)
     for k, T in enumerate(B[12:]):
-        det.add_peer("b", k, grid_seen_from(SCENE, T), T)
+        det.add_peer("b", k, grid_seen_from(SCENE, T), T, t=k)
     assert det.recognizer.name == "scan_context" and len(det.queries) == 8  # A's 6 keyframes span 20 m
 
 
@@ -55,11 +55,11 @@ def test_grid_merging_gives_or_refines_the_coarse_pose(mode):
 
     A, B = _robot_poses()
     T_odomB_world = se2_to_T(7.0, -3.0, 0.7)
-    det = LoopDetector(LoopParams(grid_merge=GridMergeUse(mode=mode)))
+    det = LoopDetector(LoopParams(grid_merge=GridMergeUse(mode=mode), verify=VerifyRule.BOTH))
     for k, T in enumerate(A[:12]):
-        det.add_own(k, grid_seen_from(SCENE, T), T, _local(T))
+        det.add_own(k, grid_seen_from(SCENE, T), T, _local(T), t=k)
     for k, T in enumerate(B[:12]):
-        det.add_peer("b", k, grid_seen_from(SCENE, T), T_odomB_world @ T)
+        det.add_peer("b", k, grid_seen_from(SCENE, T), T_odomB_world @ T, t=k)
     near = [c for c in det.candidates
             if planar_error(se2_to_T(*c.coarse), inv(A[c.own_kf]) @ B[c.peer_kf])[0] < 1.0]
     assert len(det.candidates) >= 4 and len(near) >= 0.8 * len(det.candidates)
@@ -74,16 +74,83 @@ def test_a_robot_closes_loops_on_its_own_path_but_not_with_its_recent_keyframes(
     odo = drifting(truth, 0.0005)
     det = LoopDetector(LoopParams(intra=IntraParams(min_travel_m=60.0)), "a")
     for k, (T, T_odo) in enumerate(zip(truth, odo)):
-        det.add_own(k, grid_seen_from(SCENE, T), T_odo, _local(T))
+        det.add_own(k, grid_seen_from(SCENE, T), T_odo, _local(T), t=k)
     loops = det.accepted("a")
     assert len(loops) >= 8
     for loop in loops:
         assert loop.j - loop.i >= 15  # 60 m of path at least
         t, y = planar_error(loop.T_own_peer, inv(truth[loop.i]) @ truth[loop.j])
         assert t < 0.3 and y < 0.5
-    intra = [q for q in det.queries if q.peer == "a"]
-    assert len(intra) == 85 - 16 and all(q.db_size == q.peer_kf - 15 for q in intra)
+    intra = [q for q in det.queries if q.robot == q.db == "a"]
+    assert len(intra) == 85 - 16 and all((q.db_lo, q.db_hi) == (0, q.kf - 15) for q in intra)
     off = LoopDetector(LoopParams(intra=IntraParams(enabled=False)), "a")
     for k, (T, T_odo) in enumerate(zip(truth[:70], odo[:70])):
-        off.add_own(k, grid_seen_from(SCENE, T), T_odo, _local(T))
+        off.add_own(k, grid_seen_from(SCENE, T), T_odo, _local(T), t=k)
     assert off.accepted("a") == [] and off.queries == []
+
+
+def _team(rule):
+    """A and B on the street of ``_robot_poses``, their keyframes interleaved in time (A's at k s, B's at
+    k + 0.5 s), each submap delivered at once and each loop sent straight to its peer."""
+    A, B = _robot_poses()
+    T_odomB_world = se2_to_T(7.0, -3.0, 0.7)
+    a, b = LoopDetector(LoopParams(verify=rule), "a"), LoopDetector(LoopParams(verify=rule), "b")
+
+    def deliver(src, dst, T_odom_src):
+        for s in src.take_outbox():
+            assert s.peer == dst.name and dst.unfit_shared(src.name, s.peer_kf, s.own_kf,
+                                                           src.own_stamps[s.own_kf]) is None
+            dst.add_shared(src.name, s.peer_kf, s.own_kf, s.xyyaw, s.fitness, T_odom_src[s.own_kf])
+
+    odom_b = [T_odomB_world @ T for T in B]
+    for k in range(20):
+        ga, gb = grid_seen_from(SCENE, A[k]), grid_seen_from(SCENE, B[k])
+        a.add_own(k, ga, A[k], _local(A[k]), t=float(k))
+        b.add_peer("a", k, ga, A[k], t=float(k))
+        deliver(b, a, odom_b)
+        b.add_own(k, gb, odom_b[k], _local(B[k]), t=k + 0.5)
+        a.add_peer("b", k, gb, odom_b[k], t=k + 0.5)
+        deliver(a, b, A)
+    deliver(b, a, odom_b)
+    return a, b, A, B
+
+
+def _handed(det, peer):
+    """The loops ``det`` handed to its PCM set of ``peer`` as (A's keyframe, B's keyframe)."""
+    return {(lp.i, lp.j) if det.name == "a" else (lp.j, lp.i) for lp in det.pcm[peer].loops}
+
+
+def _pairs(det, peer):
+    """The accepted loops of ``det`` with ``peer`` as (A's keyframe, B's keyframe)."""
+    return {(lp.i, lp.j) if det.name == "a" else (lp.j, lp.i) for lp in det.accepted(peer)}
+
+
+def test_two_robots_verify_each_pair_once_and_hold_the_same_loops():
+    a, b, A, B = _team(VerifyRule.NEWER)
+    tried_a = {(c.own_kf, c.peer_kf) for c in a.candidates}
+    tried_b = {(c.peer_kf, c.own_kf) for c in b.candidates}
+    assert tried_a and tried_b and not tried_a & tried_b  # each pair verified by one robot
+    assert a.received and b.received and _handed(a, "b") == _handed(b, "a")  # PCM weighs the same loops
+    # ... in another order, which can tip a tie between two cliques: the accepted sets agree but for that
+    assert len(_pairs(a, "b") ^ _pairs(b, "a")) <= 2 and len(_pairs(a, "b") & _pairs(b, "a")) >= 10
+    for lp in a.accepted("b"):  # the loops b verified are right in a's frames too
+        t, y = planar_error(lp.T_own_peer, inv(A[lp.i]) @ B[lp.j])
+        assert t < 0.3 and y < 0.5
+    both_a, both_b, _, _ = _team(VerifyRule.BOTH)
+    assert not both_a.received and not both_a.outbox and not both_b.received
+    assert len(a.queries) + len(b.queries) < 0.7 * (len(both_a.queries) + len(both_b.queries))
+    assert len(_pairs(a, "b")) >= len(_pairs(both_a, "b"))
+
+
+def test_a_loop_from_a_peer_is_refused_for_a_keyframe_we_lack_a_pair_we_verify_or_a_repeat():
+    a, b, A, B = _team(VerifyRule.NEWER)
+    s = a.received[0]  # b verified it: b's keyframe is the newer one
+    t_b = s.peer_kf + 0.5
+    assert a.unfit_shared("b", 99, s.peer_kf, t_b)[0] == "UnknownKeyframe"
+    assert a.unfit_shared("b", s.own_kf, s.peer_kf, t_b)[0] == "RepeatedLoop"
+    assert a.unfit_shared("b", s.own_kf, s.peer_kf, a.own_stamps[s.own_kf] - 0.1)[0] == "NotOurs"
+    untried = next(j for j in range(20) if (s.own_kf, "b", j) not in a._tried and j + 0.5 > s.own_kf)
+    assert a.unfit_shared("b", s.own_kf, untried, untried + 0.5) is None  # a pair b verifies, not yet sent
+    tie = LoopDetector(LoopParams(), "a")  # equal stamps: the greater name verifies
+    assert not tie.verifies(5.0, "b", 5.0) and tie.verifies(5.0, "B", 5.0)
+    assert list(tie.verifies([4.0, 5.0, 6.0], "b", 5.0)) == [False, False, True]

@@ -17,6 +17,12 @@ def test_query_finds_the_place_among_many(name):
     assert best[0].key == 107 and len(best) == 3 and best[0].score >= best[1].score
     assert db.query(q, k=1, exclude_recent=13)[0].key != 107  # the newest 13 entries are skipped
     assert len(db.scores(q)[0]) == 20
+    allowed = np.ones(20, bool)
+    assert [m.key for m in db.query(q, k=5, allowed=allowed)] == [m.key for m in db.query(q, k=5)]
+    allowed[7] = False  # the place itself is not a candidate
+    only = db.query(q, k=19, allowed=allowed)
+    assert len(only) == 19 and 107 not in [m.key for m in only]
+    assert db.query(q, k=3, allowed=np.zeros(20, bool)) == []
 
 
 def test_empty_database_and_unknown_descriptor():

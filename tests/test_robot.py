@@ -45,6 +45,44 @@ def test_bad_messages_are_dropped_counted_and_the_robot_carries_on(caplog):
     assert "dropped a message from r1" in caplog.text
 
 
+def test_a_loop_from_a_peer_reaches_the_back_end_and_a_wrong_one_is_dropped_by_reason(tiny_sim_static):
+    from dslam.comm.messages import LoopClosure
+    from dslam.loops.records import SharedLoop
+
+    bus = InProcessBus()
+    r0 = Robot("r0", CFG, bus)
+    for i in range(30):
+        r0.step(tiny_sim_static.frame(i))
+    n = len(r0.keyframes)
+    T_peer = np.eye(4)
+    T_peer[0, 3] = 3.0
+
+    def loop(receiver="r0", kf=1, peer_kf=50, stamp=100.0):  # r1's keyframe 50, after all of r0's
+        return encode(LoopClosure(Header("r1", peer_kf, stamp, T_peer), receiver, kf,
+                                  np.array([1.0, 0.5, 0.1]), 0.75))
+
+    r0.on_message("r1", loop(), 5.0)
+    r0.on_message("r1", loop(peer_kf=51), 5.0)  # a second one: PCM accepts two that agree
+    r0.on_message("r1", loop(), 5.0)
+    r0.on_message("r1", loop(receiver="r2"), 5.0)  # r2's: ignored
+    r0.on_message("r1", loop(kf=n + 5), 5.0)
+    r0.on_message("r1", loop(stamp=0.0, peer_kf=52), 5.0)  # older than our keyframe 1: ours to verify
+    assert r0.inbox.rejected == {"RepeatedLoop": 1, "UnknownKeyframe": 1, "NotOurs": 1}
+    assert r0.inbox.counts()["loops_received"] == {"r1": 2} and "r1" not in r0.inbox.peer_submaps
+    got = r0.loops.received[0]
+    assert (got.peer, got.own_kf, got.peer_kf, got.fitness) == ("r1", 1, 50, 0.75)
+    assert ("r1", 1, 50) in r0.sync.fed  # the back end holds it
+    # a loop of ours goes out on the loop topic, addressed to its peer, with our keyframe in the header
+    heard = []
+    bus.subscribe("r1", TOPIC[MsgKind.LOOP], lambda s, p, t: heard.append(decode(p)))
+    r0.loops.outbox.append(SharedLoop("r1", 2, 7, np.array([0.5, 0.0, 0.0]), 0.9))
+    r0._send_loops(6.0)
+    bus.flush()
+    assert len(heard) == 1 and (heard[0].receiver, heard[0].receiver_kf) == ("r1", 7)
+    assert heard[0].header.keyframe_id == 2 and heard[0].header.gnss is None
+    assert np.allclose(heard[0].header.T_odom_lidar, r0.keyframes[2].T_odom_lidar)
+
+
 def test_submaps_carry_the_fix_and_the_pose_the_config_asks_for(tiny_sim_static):
     from dataclasses import astuple
 

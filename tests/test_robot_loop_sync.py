@@ -83,9 +83,10 @@ def test_the_null_back_end_keeps_odometry_and_knows_no_peer():
 
 def test_the_null_loop_detector_accepts_nothing():
     det = NullLoopDetector()
-    det.add_own(0, None, np.eye(4), None)
-    det.add_peer("r1", 0, None, np.eye(4))
-    assert det.pcm == {} and det.accepted("r1") == []
+    det.add_own(0, None, np.eye(4), None, t=0.0)
+    det.add_peer("r1", 0, None, np.eye(4), t=0.0)
+    assert det.pcm == {} and det.accepted("r1") == [] and det.take_outbox() == []
+    assert det.unfit_shared("r1", 0, 0, 0.0)[0] == "LoopsOff"
 
 
 def test_own_loops_go_to_the_back_end_as_own_loops_once_both_keyframes_are_in_it():

@@ -10,11 +10,13 @@ Layout (little endian)::
     crc32 u32 over everything before it
 
 Version 2 added the optional shared frame (flag 0x02), version 3 the optional settled keyframe (flag
-0x04); a message is written in the lowest version that holds what it carries, so robots of an older
-version read what they can.
+0x04), version 4 the loop message (kind 4); a message is written in the lowest version that holds what it
+carries, so robots of an older version read what they can.
 
 Kind payloads: 2.5D ``nx u16, ny u16, cell f32, zstd(heights u16 cm, 0xFFFF unknown | free bitmask)``;
-2D ``nx u16, ny u16, cell f32, zstd(occupancy i8)``; 3D ``n u32, zstd(xyz i16 cm)``. Heights are
+2D ``nx u16, ny u16, cell f32, zstd(occupancy i8)``; 3D ``n u32, zstd(xyz i16 cm)``; loop ``receiver_len
+u8, receiver utf-8 | receiver keyframe u32 | x f64, y f64, yaw f64 | fitness f32`` (the header is the
+sender's keyframe). Heights are
 quantised to centimetres (0 to ``MAX_CELL_HEIGHT_M``, clipped there), 3D points to centimetres within
 +-327 m of the keyframe.
 
@@ -48,18 +50,22 @@ from dslam.comm.header_codec import (  # noqa: F401 (the errors and limits are t
     UnsupportedVersion,
     header_bytes,
     header_flags,
+    name_bytes,
     read_header,
+    read_name,
     version_of,
 )
-from dslam.comm.messages import Cloud3D, Message, MsgKind, Submap2D, Submap25D
+from dslam.comm.messages import Cloud3D, LoopClosure, Message, MsgKind, Submap2D, Submap25D
 
 MAGIC = b"DSLM"
-VERSION = 3
-READABLE_VERSIONS = (1, 2, 3)
+VERSION = 4
+READABLE_VERSIONS = (1, 2, 3, 4)
+LOOP_VERSION = 4  # the first version with loop messages
 MAX_MESSAGE_BYTES = 4 << 20
 MAX_GRID_SIDE = 1024
 MAX_CELL_HEIGHT_M = 100.0  # above the local ground: taller than any street's buildings (a column per 0.25 m)
 MAX_POINTS = 400_000
+MAX_LOOP_OFFSET_M = 1000.0  # between two keyframes whose grids overlap: far more than any grid spans
 UNKNOWN_CM = 0xFFFF
 _FIXED = struct.Struct("<4sBBBBI")
 _CRC = struct.Struct("<I")
@@ -81,13 +87,18 @@ def _payload(msg: Message) -> bytes:
     if isinstance(msg, Cloud3D):
         q = np.clip(np.round(np.asarray(msg.points) * 100), -32768, 32767).astype("<i2")
         return struct.pack("<I", len(q)) + _COMPRESSOR.compress(q.tobytes())
+    if isinstance(msg, LoopClosure):
+        x, y, yaw = (float(v) for v in msg.xyyaw)
+        yaw = float(np.arctan2(np.sin(yaw), np.cos(yaw)))
+        return name_bytes(msg.receiver) + struct.pack("<Idddf", msg.receiver_kf, x, y, yaw, msg.fitness)
     raise TypeError(f"not a dslam message: {type(msg).__name__}")
 
 
 def encode(msg: Message) -> bytes:
     h = msg.header
     body = header_bytes(h) + _payload(msg)
-    head = _FIXED.pack(MAGIC, version_of(h), int(msg.kind), header_flags(h), 0, len(body))
+    version = max(version_of(h), LOOP_VERSION if msg.kind == MsgKind.LOOP else 1)
+    head = _FIXED.pack(MAGIC, version, int(msg.kind), header_flags(h), 0, len(body))
     data = head + body
     if len(data) + _CRC.size > MAX_MESSAGE_BYTES:
         raise ValueError(f"message of {len(data)} bytes exceeds the {MAX_MESSAGE_BYTES}-byte limit")
@@ -172,4 +183,21 @@ def decode(data: bytes) -> Message:
             raise LimitExceeded(f"cloud of {n} points exceeds {MAX_POINTS}")
         q = np.frombuffer(_decompress(r.rest(), n * 6), "<i2").reshape(n, 3)
         return Cloud3D(header, q / 100.0)
-    raise MalformedMessage(f"unknown message kind {kind}")
+    if kind == MsgKind.LOOP and version >= LOOP_VERSION:
+        return _read_loop(r, header)
+    raise MalformedMessage(f"unknown message kind {kind}" + (f" in version {version}" if kind == MsgKind.LOOP
+                                                              else ""))
+
+
+def _read_loop(r: Reader, header) -> LoopClosure:
+    receiver = read_name(r, "receiver robot")
+    receiver_kf, x, y, yaw, fitness = r.unpack("<Idddf")
+    if r.pos != len(r.data):
+        raise MalformedMessage(f"loop message carries {len(r.data) - r.pos} bytes beyond its fields")
+    if not np.all(np.isfinite([x, y, yaw, fitness])):
+        raise MalformedMessage("loop pose or fitness is not finite")
+    if max(abs(x), abs(y)) > MAX_LOOP_OFFSET_M:
+        raise LimitExceeded(f"loop offset {max(abs(x), abs(y)):.3g} m exceeds {MAX_LOOP_OFFSET_M:.0f} m")
+    if abs(yaw) > np.pi + 1e-9 or not 0.0 <= fitness <= 1.0:
+        raise MalformedMessage(f"loop yaw {yaw:.3g} rad or fitness {fitness:.3g} out of range")
+    return LoopClosure(header, receiver, int(receiver_kf), np.array([x, y, yaw]), float(fitness))

@@ -18,9 +18,13 @@ class MsgKind(IntEnum):
     SUBMAP_25D = 1  # height grid (+ free cells)
     SUBMAP_2D = 2  # occupancy grid
     CLOUD_3D = 3  # voxelised keyframe cloud
+    LOOP = 4  # a loop the sender verified, for the robot whose keyframe it joins (wire format version 4)
 
 
-TOPIC = {MsgKind.SUBMAP_25D: "submap/2.5d", MsgKind.SUBMAP_2D: "submap/2d", MsgKind.CLOUD_3D: "submap/3d"}
+# One topic for every robot's loops: a topic of its own per receiver would leave gaps in a sender's sequence
+# numbers for the others, which the reliable layer would ask for again (dslam.comm.reliable).
+TOPIC = {MsgKind.SUBMAP_25D: "submap/2.5d", MsgKind.SUBMAP_2D: "submap/2d", MsgKind.CLOUD_3D: "submap/3d",
+         MsgKind.LOOP: "loop"}
 
 
 class Variant(str, Enum):
@@ -95,7 +99,24 @@ class Cloud3D:
     kind: MsgKind = MsgKind.CLOUD_3D
 
 
-Message = Submap25D | Submap2D | Cloud3D
+@dataclass
+class LoopClosure:
+    """A loop between the sender's keyframe ``header.keyframe_id`` (its stamp and odometry pose in the
+    header) and the receiver's keyframe ``receiver_kf``, which the sender verified and refined by ICP
+    (``loops.verify: newer``: the robot whose keyframe of the pair is newer verifies it).
+    ``xyyaw`` is the planar pose of the receiver's keyframe in the sender's keyframe frame, T_sender_receiver
+    (x, y in m, yaw in rad); ``fitness`` the ICP inlier share (0-1)."""
+
+    header: Header
+    receiver: str
+    receiver_kf: int
+    xyyaw: np.ndarray
+    fitness: float
+    kind: MsgKind = MsgKind.LOOP
+
+
+Message = Submap25D | Submap2D | Cloud3D | LoopClosure
+Submap = Submap25D | Submap2D | Cloud3D
 
 OCC_FREE, OCC_OCCUPIED, OCC_UNKNOWN = 0, 100, -1
 

@@ -108,8 +108,9 @@ class CommConfig(Strict):
     pose_sigma_rad: float = Field(0.005, gt=0)
     # A robot makes a keyframe every 4 m or 20 degrees: 10 a second at 144 km/h. More from one peer is a
     # fault or an attack, and each one costs a place-recognition query, ICP and map work.
-    max_submaps_per_s: float = Field(10.0, gt=0, description="submaps taken from one peer per second of "
-                                     "robot time (bursts of a minute's worth); the rest: RateLimited")
+    max_submaps_per_s: float = Field(10.0, gt=0, description="submaps (and loops) taken from one peer per "
+                                     "second of robot time (bursts of a minute's worth); the rest: "
+                                     "RateLimited")
     bus: BusConfig = BusConfig()
     zenoh: ZenohParams = ZenohParams()
     auth: AuthConfig = AuthConfig()

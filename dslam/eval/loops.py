@@ -2,8 +2,9 @@
 
 A ground-truth revisit is a pair of keyframes of two robots closer than ``revisit_m`` (x-y). An accepted
 loop is a true positive when its ``T_own_peer`` is within ``tp_trans_m`` and ``tp_yaw_deg`` of the truth.
-recall@1 counts the queries (peer submaps, or for own loops new keyframes, that have a revisit among the
-own keyframes they could match at query time) whose best match is itself a revisit. Coarse and ICP errors
+recall@1 counts the queries (a robot's new keyframe against the keyframes it could match at query time: a
+peer's, its own older ones, or a peer's new submap against its own; those with a revisit among them) whose
+best match is itself a revisit. Coarse and ICP errors
 are medians over candidates at true places.
 """
 
@@ -39,8 +40,8 @@ def _score(det, name: str, peers: list[str], gt: dict, revisit_m: float, tp_tran
     """Robot ``name``'s loops with ``peers`` (its own name: its intra-robot loops) against ground truth:
     counts, the candidates' coarse and ICP errors at true places, and its online queries that had a revisit
     (``ok`` of them answered by one)."""
-    out = {"candidates": 0, "accepted": 0, "true_positive": 0, "false_positive": 0, "queries": 0, "ok": 0,
-           "coarse": [], "refined": []}
+    out = {"candidates": 0, "received": sum(s.peer in peers for s in det.received), "accepted": 0,
+           "true_positive": 0, "false_positive": 0, "queries": 0, "ok": 0, "coarse": [], "refined": []}
     own_xy = {k: T[:2, 3] for k, T in gt[name].items()}
     for peer in peers:
         for loop in det.accepted(peer):
@@ -57,18 +58,20 @@ def _score(det, name: str, peers: list[str], gt: dict, revisit_m: float, tp_tran
             if c.refined is not None and c.in_pcm:
                 out["refined"].append(planar_error(from_xyyaw(c.refined), T_true))
     for q in det.queries:
-        own_then = [k for k in own_xy if k < q.db_size]  # the keyframes the query could match
-        if q.peer not in peers or not own_then:
+        if (q.db if q.robot == name else q.robot) not in peers:
             continue
-        d = np.linalg.norm(np.array([own_xy[k] for k in own_then]) - gt[q.peer][q.peer_kf][:2, 3], axis=1)
-        if d.min() < revisit_m:
+        known = own_xy if q.db == name else det.peer_grids.get(q.db, {})
+        then = [k for k in known if q.db_lo <= k < q.db_hi]  # the keyframes the query could match
+        if not then:
+            continue
+        xy = gt[q.robot][q.kf][:2, 3]
+        if np.linalg.norm(np.array([gt[q.db][k][:2, 3] for k in then]) - xy, axis=1).min() < revisit_m:
             out["queries"] += 1
-            out["ok"] += q.top_own_kf is not None and (
-                np.linalg.norm(own_xy[q.top_own_kf] - gt[q.peer][q.peer_kf][:2, 3]) < revisit_m)
+            out["ok"] += q.top is not None and np.linalg.norm(gt[q.db][q.top][:2, 3] - xy) < revisit_m
     return out
 
 
-COUNTS = ("candidates", "accepted", "true_positive", "false_positive")
+COUNTS = ("candidates", "received", "accepted", "true_positive", "false_positive")
 
 
 def _total(scores: list[dict]) -> dict:

@@ -44,8 +44,10 @@ def accepted_loops(run: Run) -> list[dict]:
         det = r.loops
         if det is None:
             continue
-        # the ICP fitness of the candidate each loop came from (the last one tried on that pair)
+        # the ICP fitness of the candidate each loop came from (the last one tried on that pair), ours or,
+        # for a loop a peer verified, the peer's
         fitness = {(c.own_kf, c.peer, c.peer_kf): c.fitness for c in det.candidates if c.in_pcm}
+        fitness |= {(s.own_kf, s.peer, s.peer_kf): s.fitness for s in det.received}
         for peer in det.sources(name):
             for loop in det.accepted(peer):
                 i, j, T = int(loop.i), int(loop.j), loop.T_own_peer
@@ -67,12 +69,12 @@ def loop_counts(run: Run) -> dict:
         det = r.loops
         if det is None:
             continue
-        inter = {"candidates": sum(c.peer != name for c in det.candidates),
+        inter = {"candidates": sum(c.peer != name for c in det.candidates), "received": len(det.received),
                  "accepted": sum(len(det.accepted(p)) for p in det.sources(name)[1:])}
         intra = {"candidates": sum(c.peer == name for c in det.candidates),
                  "accepted": len(det.accepted(name))}
         per_robot[name] = {**inter, "intra": intra}
-    total = {k: sum(v[k] for v in per_robot.values()) for k in ("candidates", "accepted")}
+    total = {k: sum(v[k] for v in per_robot.values()) for k in ("candidates", "received", "accepted")}
     intra = {k: sum(v["intra"][k] for v in per_robot.values()) for k in ("candidates", "accepted")}
     return {"note": "no ground truth: loops counted, not scored", **total, "per_robot": per_robot,
             "intra": intra}

@@ -1,11 +1,17 @@
 """Loop detection on one robot, between robots and along its own path: place recognition -> coarse pose ->
 ICP -> PCM.
 
-The robot adds its own keyframe grids and the grids it receives from each peer. Every new grid is queried
-against the other side's database (own new keyframe against each peer, a peer's new submap against our
-keyframes); the best match above ``min_score`` becomes a candidate, whose coarse (x, y, yaw) from the
-descriptor is refined by ICP on the two grids, and a refined candidate that fits joins that peer's PCM
-set. ``T_own_peer`` is the pose of the peer keyframe in the own keyframe's frame.
+The robot adds its own keyframe grids and the grids it receives from each peer, each with its stamp. A
+pair of keyframes of two robots is verified once in the team (``loops.verify: newer``): by the robot whose
+keyframe is newer (the later stamp; the greater name on a tie), whichever of the two grids arrives last.
+So our new keyframe is queried against the peer keyframes older than it, and a peer's new submap against
+our keyframes newer than it (those made while it was on its way). The best match above ``min_score``
+becomes a candidate, whose coarse (x, y, yaw) from the descriptor is refined by ICP on the two grids; a
+refined candidate that fits joins that peer's PCM set and goes to :attr:`LoopDetector.outbox`, for the
+robot to send to the peer, whose loops come back through :meth:`LoopDetector.add_shared` into the same PCM
+set. Both robots thus hold the same loops for half the queries. With ``verify: both`` each robot verifies
+every pair itself and sends nothing. ``T_own_peer`` is the pose of the peer keyframe in the own keyframe's
+frame.
 
 Intra-robot loops (``intra``) run the same chain on the robot's own keyframes: a new keyframe is queried
 against its older ones, skipping those less than ``intra.min_travel_m`` back along its path. Such a loop
@@ -21,62 +27,27 @@ import logging
 import time
 from collections import defaultdict
 from dataclasses import dataclass, field
-from enum import Enum
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
 
 from dslam.core.geometry import inv
 from dslam.grids.heightgrid import HeightGrid
-from dslam.loops.grid_merge import GridMergeUse, merge_pose
-from dslam.loops.icp import IcpParams, as_target, refine, target_points
-from dslam.loops.pcm import LoopHypothesis, Pcm, PcmParams
+from dslam.loops.grid_merge import merge_pose
+from dslam.loops.icp import as_target, refine, target_points
+from dslam.loops.params import DEFAULT_MIN_SCORE, IntraParams, LoopParams, PlaceDescriptor, VerifyRule
+from dslam.loops.pcm import LoopHypothesis, Pcm
+from dslam.loops.records import Candidate, Query, SharedLoop
 from dslam.loops.se2 import from_xyyaw, to_xyyaw
 from dslam.place.database import DescriptorDB, make_recognizer
-from dslam.place.ring import RingParams
-from dslam.place.scancontext import ScanContextParams
+
+__all__ = ["DEFAULT_MIN_SCORE", "Candidate", "IntraParams", "LoopDetector", "LoopParams", "PlaceDescriptor",
+           "Query", "SharedLoop", "VerifyRule", "best_match"]
 
 log = logging.getLogger(__name__)
 
 
-class PlaceDescriptor(str, Enum):
-    RING = "ring"
-    SCAN_CONTEXT = "scan_context"
-
-
-DEFAULT_MIN_SCORE = {PlaceDescriptor.RING: 0.85, PlaceDescriptor.SCAN_CONTEXT: 0.45}
-
-
-class IntraParams(BaseModel):
-    """Loops along the robot's own path."""
-
-    model_config = ConfigDict(extra="forbid")
-    enabled: bool = True
-    min_travel_m: float = Field(50.0, gt=0, description="a keyframe is a candidate once the robot has "
-                                "travelled this far since it (m)")
-
-
-class LoopParams(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    enabled: bool = True
-    intra: IntraParams = IntraParams()
-    descriptor: PlaceDescriptor = PlaceDescriptor.RING
-    min_score: float | None = Field(None, description="default: 0.85 for RING, 0.45 for Scan Context")
-    top_k: int = Field(20, ge=1, description="best spectral matches verified by alignment")
-    min_aligned: float = Field(0.3, description="aligned image correlation a RING match needs")
-    ring: RingParams = RingParams()
-    scan_context: ScanContextParams = ScanContextParams()
-    icp: IcpParams = IcpParams()
-    pcm: PcmParams = PcmParams()
-    grid_merge: GridMergeUse = GridMergeUse()
-
-    @property
-    def threshold(self) -> float:
-        return self.min_score if self.min_score is not None else DEFAULT_MIN_SCORE[self.descriptor]
-
-
 def best_match(recognizer, db: DescriptorDB, desc, params: LoopParams, timing: dict | None = None,
-               exclude_recent: int = 0):
+               exclude_recent: int = 0, allowed: np.ndarray | None = None):
     """Best verified match of ``desc`` in ``db``: (match, pose of the query in the match's frame) or None.
 
     The top-k spectral matches above the score threshold are aligned (RING's translation step: coarse
@@ -84,10 +55,10 @@ def best_match(recognizer, db: DescriptorDB, desc, params: LoopParams, timing: d
     those whose aligned images correlate by ``min_aligned`` are verified, and the nearest of them
     (smallest estimated offset) wins. RING's score is blind to translation, so keyframes along one street
     score alike; the nearest one overlaps most and is the place itself. ``exclude_recent``: the newest entries
-    of ``db`` that are not candidates.
+    of ``db`` that are not candidates; ``allowed``: a bool per entry of ``db``, those that are.
     """
     t0 = time.perf_counter()
-    matches = db.query(desc, params.top_k, exclude_recent)
+    matches = db.query(desc, params.top_k, exclude_recent, allowed)
     t1 = time.perf_counter()
     above = [m for m in matches if m.score >= params.threshold]  # matches come best first
     targets = [db.descriptor(m.key) for m in above]
@@ -107,34 +78,6 @@ def best_match(recognizer, db: DescriptorDB, desc, params: LoopParams, timing: d
 
 
 @dataclass
-class Candidate:
-    own_kf: int
-    peer: str
-    peer_kf: int
-    score: float
-    coarse: np.ndarray  # (x, y, yaw) of T_own_peer from the descriptor
-    refined: np.ndarray | None = None  # after ICP
-    fitness: float = 0.0
-    in_pcm: bool = False  # passed ICP and was handed to PCM
-
-    @property
-    def T_own_peer(self) -> np.ndarray:
-        return from_xyyaw(self.refined if self.refined is not None else self.coarse)
-
-
-@dataclass
-class Query:
-    """One online query against our keyframes (for recall@1): a peer's submap, or (``peer`` our own name)
-    our new keyframe ``peer_kf``; ``db_size`` keyframes could answer it."""
-
-    peer: str
-    peer_kf: int
-    top_own_kf: int | None
-    score: float
-    db_size: int
-
-
-@dataclass
 class LoopDetector:
     params: LoopParams = field(default_factory=LoopParams)
     name: str = "self"  # the robot's own name: the key of its intra-robot loops
@@ -148,12 +91,17 @@ class LoopDetector:
         self.own_targets: dict = {}
         self.own_travel: dict[int, float] = {}  # path length at each own keyframe (m)
         self._db_travel: list[float] = []  # the same, in the own database's order
+        self.own_stamps: dict[int, float] = {}  # own keyframes' stamps (s)
+        self._db_stamps: list[float] = []  # the same, in the own database's order
         self.peer_db: dict[str, DescriptorDB] = {}
         self.peer_grids: dict[str, dict[int, HeightGrid]] = defaultdict(dict)
         self.peer_poses: dict[str, dict[int, np.ndarray]] = defaultdict(dict)
+        self._peer_stamps: dict[str, list[float]] = defaultdict(list)  # in each peer database's order
         self.pcm: dict[str, Pcm] = {}
         self.candidates: list[Candidate] = []
         self.queries: list[Query] = []
+        self.outbox: list[SharedLoop] = []  # loops verified for a peer, until the robot sends them
+        self.received: list[SharedLoop] = []  # loops peers verified for us (T_own_peer), as taken
         self.timing_ms: dict[str, list[float]] = defaultdict(list)
         self._tried: set[tuple[int, str, int]] = set()
 
@@ -163,11 +111,32 @@ class LoopDetector:
         self.timing_ms["descriptor"].append(1000 * (time.perf_counter() - t0))
         return d
 
-    def _query(self, db: DescriptorDB, desc):
-        return best_match(self.recognizer, db, desc, self.params, self.timing_ms)
+    def verifies(self, own_t, peer: str, peer_t) -> np.ndarray:
+        """Whether we verify the pair of our keyframe stamped ``own_t`` and ``peer``'s stamped ``peer_t``
+        (s; either may be an array, the answer is then one bool each): always with ``verify: both``; else
+        when ours is the newer (the later stamp, then the greater name), the rule both robots apply to the
+        same two stamps."""
+        own_t, peer_t = np.asarray(own_t, float), np.asarray(peer_t, float)
+        if self.params.verify is VerifyRule.BOTH:
+            return np.ones(np.broadcast(own_t, peer_t).shape, bool)
+        return (own_t > peer_t) | ((own_t == peer_t) & (self.name > peer))
 
-    def add_own(self, kf: int, grid: HeightGrid, T_odom: np.ndarray, cloud: np.ndarray | None = None) -> None:
-        """Our new keyframe: its grid, odometry pose and (for ICP) its cloud in its own frame."""
+    def _query(self, robot: str, kf: int, db: DescriptorDB, db_robot: str, desc, allowed: np.ndarray,
+               exclude_recent: int = 0):
+        """Keyframe ``kf`` of ``robot`` against the entries of ``db`` (robot ``db_robot``'s) that ``allowed``
+        marks, recorded as a :class:`Query`: the best verified match or None."""
+        keys = np.asarray(db.keys[: len(db) - exclude_recent])[allowed[: len(db) - exclude_recent]]
+        if not len(keys):
+            return None
+        found = best_match(self.recognizer, db, desc, self.params, self.timing_ms, exclude_recent, allowed)
+        top, score = (None, 0.0) if found is None else (found[0].key, found[0].score)
+        self.queries.append(Query(robot, kf, db_robot, top, score, int(keys.min()), int(keys.max()) + 1))
+        return found
+
+    def add_own(self, kf: int, grid: HeightGrid, T_odom: np.ndarray, cloud: np.ndarray | None = None, *,
+                t: float) -> None:
+        """Our new keyframe: its grid, odometry pose, stamp ``t`` (s, robot clock) and (for ICP) its cloud
+        in its own frame."""
         desc = self._describe(grid)
         self.own_grids[kf], self.own_poses[kf] = grid, T_odom
         last = self.own_db.keys[-1] if len(self.own_db) else None
@@ -179,8 +148,11 @@ class LoopDetector:
             self._intra_query(kf, desc)
         self.own_db.add(kf, desc)
         self._db_travel.append(self.own_travel[kf])
+        self._db_stamps.append(t)
+        self.own_stamps[kf] = t
         for peer, db in self.peer_db.items():
-            found = self._query(db, desc)
+            allowed = self.verifies(t, peer, self._peer_stamps[peer])
+            found = self._query(self.name, kf, db, peer, desc, allowed)
             if found is not None:  # we are the query: the pose is T_peer_own
                 m, xyyaw = found
                 self._candidate(kf, peer, m.key, m.score, to_xyyaw(inv(from_xyyaw(xyyaw))))
@@ -191,29 +163,51 @@ class LoopDetector:
             self.pcm[self.name] = Pcm(self.params.pcm)
         # the path only grows along the database's order: the eligible keyframes are a prefix of it
         eligible = bisect.bisect_right(self._db_travel, self.own_travel[kf] - self.params.intra.min_travel_m)
-        recent = len(self.own_db) - eligible
-        if eligible <= 0:
-            return
-        found = best_match(self.recognizer, self.own_db, desc, self.params, self.timing_ms,
-                           exclude_recent=recent)
-        self.queries.append(Query(self.name, kf, None if found is None else found[0].key,
-                                  0.0 if found is None else found[0].score, eligible))
+        found = self._query(self.name, kf, self.own_db, self.name, desc, np.ones(len(self.own_db), bool),
+                            exclude_recent=len(self.own_db) - eligible)
         if found is not None:  # the query is the new keyframe: the pose is T_old_new
             m, xyyaw = found
             self._candidate(m.key, self.name, kf, m.score, xyyaw)
 
-    def add_peer(self, peer: str, kf: int, grid: HeightGrid, T_odom_peer: np.ndarray) -> None:
+    def _peer(self, peer: str) -> None:
         if peer not in self.peer_db:
             self.peer_db[peer], self.pcm[peer] = DescriptorDB(self.recognizer), Pcm(self.params.pcm)
+
+    def add_peer(self, peer: str, kf: int, grid: HeightGrid, T_odom_peer: np.ndarray, *, t: float) -> None:
+        """``peer``'s submap of its keyframe ``kf``: grid, pose ``T_odom_peer`` in its odometry frame, stamp
+        ``t`` (s, the peer's clock)."""
+        self._peer(peer)
         desc = self._describe(grid)
         self.peer_db[peer].add(kf, desc)
+        self._peer_stamps[peer].append(t)
         self.peer_grids[peer][kf], self.peer_poses[peer][kf] = grid, T_odom_peer
-        found = self._query(self.own_db, desc)
-        self.queries.append(Query(peer, kf, None if found is None else found[0].key,
-                                  0.0 if found is None else found[0].score, len(self.own_db)))
+        allowed = self.verifies(self._db_stamps, peer, t)
+        found = self._query(peer, kf, self.own_db, self.name, desc, allowed)
         if found is not None:
             m, xyyaw = found
             self._candidate(m.key, peer, kf, m.score, xyyaw)
+
+    def add_shared(self, peer: str, own_kf: int, peer_kf: int, xyyaw_peer_own: np.ndarray, fitness: float,
+                   T_odom_peer: np.ndarray) -> None:
+        """A loop ``peer`` verified: our keyframe ``own_kf`` at ``xyyaw_peer_own`` (x, y in m, yaw in rad)
+        in its keyframe ``peer_kf`` (posed ``T_odom_peer`` in its odometry frame), ICP ``fitness``, into that
+        peer's PCM set. The caller has checked it (:meth:`unfit_shared`)."""
+        self._peer(peer)
+        self._tried.add((own_kf, peer, peer_kf))
+        T_own_peer = inv(from_xyyaw(xyyaw_peer_own))
+        self.received.append(SharedLoop(peer, own_kf, peer_kf, to_xyyaw(T_own_peer), float(fitness)))
+        self.pcm[peer].add(LoopHypothesis(own_kf, peer_kf, T_own_peer, self.own_poses[own_kf], T_odom_peer))
+
+    def unfit_shared(self, peer: str, own_kf: int, peer_kf: int, peer_t: float) -> tuple[str, str] | None:
+        """Why a loop from ``peer`` cannot be taken, as (reason, what), or None: it names a keyframe we do
+        not have, a pair we verify ourselves, or one already in its PCM set."""
+        if own_kf not in self.own_poses:
+            return "UnknownKeyframe", f"a loop to keyframe {own_kf}, which is not ours"
+        if self.verifies(self.own_stamps[own_kf], peer, peer_t):
+            return "NotOurs", f"a loop between our keyframe {own_kf} and its {peer_kf}, a pair we verify"
+        if (own_kf, peer, peer_kf) in self._tried:
+            return "RepeatedLoop", f"the loop between our keyframe {own_kf} and its {peer_kf} again"
+        return None
 
     def _candidate(self, own_kf: int, peer: str, peer_kf: int, score: float, coarse: np.ndarray) -> None:
         key = (own_kf, peer, peer_kf)
@@ -240,6 +234,14 @@ class LoopDetector:
             return
         c.in_pcm = True
         self.pcm[peer].add(loop)
+        if not intra and self.params.verify is VerifyRule.NEWER:
+            self.outbox.append(SharedLoop(peer, own_kf, peer_kf, np.asarray(c.refined, float),
+                                          float(r.fitness)))
+
+    def take_outbox(self) -> list[SharedLoop]:
+        """The loops verified for peers since the last call (the robot sends them)."""
+        out, self.outbox = self.outbox, []
+        return out
 
     def accepted(self, peer: str) -> list[LoopHypothesis]:
         return self.pcm[peer].accepted_loops() if peer in self.pcm else []

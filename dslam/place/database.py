@@ -53,13 +53,19 @@ class DescriptorDB:
         view = np.moveaxis(np.moveaxis(self._stack, axis, 0)[: len(self.keys)], 0, axis)
         return self.recognizer.correlate(desc, view)
 
-    def query(self, desc, k: int = 1, exclude_recent: int = 0) -> list[Match]:
-        """Best ``k`` matches, skipping the ``exclude_recent`` newest entries (for intra-robot queries)."""
+    def query(self, desc, k: int = 1, exclude_recent: int = 0,
+              allowed: np.ndarray | None = None) -> list[Match]:
+        """Best ``k`` matches, skipping the ``exclude_recent`` newest entries (for intra-robot queries) and,
+        given ``allowed`` (a bool per entry, in the order added), the entries it does not hold."""
         scores, yaws = self.scores(desc)
         n = len(scores) - exclude_recent
         if n <= 0:
             return []
-        order = np.argsort(-scores[:n])[:k]
+        if allowed is None:
+            order = np.argsort(-scores[:n])[:k]
+        else:
+            index = np.flatnonzero(allowed[:n])
+            order = index[np.argsort(-scores[index])[:k]]
         return [Match(self.keys[i], float(scores[i]), float(yaws[i])) for i in order]
 
     def descriptor(self, key: int):

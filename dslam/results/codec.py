@@ -15,11 +15,11 @@ import numpy as np
 from dslam.backend.events import BackendEvent
 from dslam.core.errors import DataError
 from dslam.core.gnss import GnssFix, GnssObs
-from dslam.loops.detector import Candidate, Query
+from dslam.loops.detector import Candidate, Query, SharedLoop
 from dslam.loops.pcm import LoopHypothesis
 
-TYPES: dict[str, type] = {t.__name__: t for t in (Candidate, Query, LoopHypothesis, GnssFix, GnssObs,
-                                                   *get_args(BackendEvent))}
+TYPES: dict[str, type] = {t.__name__: t for t in (Candidate, Query, SharedLoop, LoopHypothesis, GnssFix,
+                                                   GnssObs, *get_args(BackendEvent))}
 
 
 def to_json(x: Any) -> Any:

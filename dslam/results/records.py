@@ -20,7 +20,7 @@ import numpy as np
 
 from dslam.backend.events import BackendEvent
 from dslam.grids.heightgrid import HeightGrid
-from dslam.loops.detector import Candidate, Query
+from dslam.loops.detector import Candidate, Query, SharedLoop
 from dslam.loops.pcm import LoopHypothesis
 from dslam.mapping.global_map import Anchor, AnchorKey, GlobalMap, GlobalMapParams
 from dslam.mapping.height_map import HeightRaster
@@ -70,7 +70,8 @@ class BackendResult:
 @dataclass
 class LoopsResult:
     """The loop detector's record: every candidate and online query, every hypothesis handed to each
-    peer's PCM (with the indices PCM accepts at the end), the keyframe poses it saw (own and peers',
+    peer's PCM (with the indices PCM accepts at the end; the loops peers verified for us among them, also
+    in ``received``), the keyframe poses it saw (own and peers',
     each in its robot's odometry frame), the grids it described, and its stage times (ms)."""
 
     candidates: list[Candidate]
@@ -82,6 +83,7 @@ class LoopsResult:
     own_grids: dict[int, HeightGrid]
     peer_grids: dict[str, dict[int, HeightGrid]]
     timing_ms: dict[str, list[float]]
+    received: list[SharedLoop] = field(default_factory=list)  # loops peers verified for us, as taken
 
     @property
     def peers(self) -> list[str]:

@@ -146,7 +146,7 @@ def write_robot(folder: str | Path, r: RobotResult) -> Path:
         (d / "loops.json").write_text(json.dumps(to_json({
             "candidates": lp.candidates, "queries": lp.queries, "pcm_loops": lp.pcm_loops,
             "pcm_accepted": lp.pcm_accepted, "own_poses": lp.own_poses, "peer_poses": lp.peer_poses,
-            "timing_ms": lp.timing_ms})))
+            "timing_ms": lp.timing_ms, "received": lp.received})))
         arrays = _grids_arrays("own", lp.own_grids)
         for n, grids in enumerate(lp.peer_grids.values()):
             arrays |= _grids_arrays(f"peer{n}", grids)
@@ -189,7 +189,7 @@ def _read_robot(d: Path) -> RobotResult:
         r.loops = LoopsResult(j["candidates"], j["queries"], j["pcm_loops"], j["pcm_accepted"],
                               {int(k): v for k, v in j["own_poses"].items()},
                               {p: {int(k): v for k, v in d_.items()} for p, d_ in j["peer_poses"].items()},
-                              _grids_from("own", g), peer_grids, j["timing_ms"])
+                              _grids_from("own", g), peer_grids, j["timing_ms"], j["received"])
     if meta["parts"]["map"]:
         r.map = _map_from(_load(d / "map.npz"), meta["map"])
     return r

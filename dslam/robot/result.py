@@ -22,7 +22,7 @@ def _loops(det) -> LoopsResult:
                        {p: sorted(pcm.accepted_loops_ids()) for p, pcm in det.pcm.items()},
                        dict(det.own_poses), {p: dict(v) for p, v in det.peer_poses.items()},
                        dict(det.own_grids), {p: dict(v) for p, v in det.peer_grids.items()},
-                       {k: list(v) for k, v in det.timing_ms.items()})
+                       {k: list(v) for k, v in det.timing_ms.items()}, list(det.received))
 
 
 def _map(robot_map) -> MapResult | None:

@@ -15,7 +15,15 @@ import numpy as np
 from dslam.backend import make_backend
 from dslam.backend.null_backend import NullBackend
 from dslam.comm.bus import Bus
-from dslam.comm.messages import Message, Settled, Submap2D, Submap25D, heights_from_occupancy
+from dslam.comm.messages import (
+    Header,
+    LoopClosure,
+    Message,
+    Settled,
+    Submap2D,
+    Submap25D,
+    heights_from_occupancy,
+)
 from dslam.config.schema import DslamConfig, PoseSource
 from dslam.core.frame import Frame
 from dslam.core.geometry import reanchor
@@ -110,7 +118,7 @@ class Robot:
             self.backend.add_keyframe(kf.id, kf.T_odom_lidar, self._gnss(kf.gnss))
             self.shared.observe()
         with self.clock.stage(Stage.LOOPS):
-            self.loops.add_own(kf.id, grid, kf.T_odom_lidar, stacked)
+            self.loops.add_own(kf.id, grid, kf.T_odom_lidar, stacked, t=kf.t)
         self._sync_loops()
         frame = self.shared_frame()  # once: each call asks the back end for its frame transforms
         if self.joined_at_s is None and frame is not None:
@@ -121,10 +129,20 @@ class Robot:
         msgs = submap_messages(header, self.keyframes, grid)
         with self.clock.stage(Stage.ENCODE):
             self.publisher.publish(msgs, kf.t)
+        self._send_loops(kf.t)
 
     def _sync_loops(self) -> None:
         with self.clock.stage(Stage.BACKEND):
             self.sync.sync()
+
+    def _send_loops(self, t: float) -> None:
+        """The loops verified for peers since the last call, each to its peer (``loops.verify: newer``); the
+        header is our keyframe's, without fix or frame (its submap carried those)."""
+        with self.clock.stage(Stage.ENCODE):
+            for s in self.loops.take_outbox():
+                kf = self.keyframes[s.own_kf]  # keyframe ids count the keyframes
+                header = Header(self.name, kf.id, kf.t, kf.T_odom_lidar, self.publisher.covariance)
+                self.publisher.publish_loop(LoopClosure(header, s.peer, s.peer_kf, s.xyyaw, s.fitness), t)
 
     # -- peers ---------------------------------------------------------------------------------------
     def on_message(self, sender: str, payload: bytes, t: float) -> None:
@@ -134,6 +152,9 @@ class Robot:
     def _unfit(self, msg: Message) -> tuple[str, str] | None:
         """Why a peer's submap cannot be ours to use (the team shares one grid config: a grid of another
         shape would also make the place recogniser build an operator for it), or None."""
+        if isinstance(msg, LoopClosure):  # addressed to us (the inbox ignores the others)
+            return self.loops.unfit_shared(msg.header.robot, msg.receiver_kf, msg.header.keyframe_id,
+                                           msg.header.stamp)
         g = self.cfg.grid
         grid = msg.heights if isinstance(msg, Submap25D) else getattr(msg, "occupancy", None)
         if grid is not None and (grid.shape != (g.size_y, g.size_x) or abs(msg.cell_m - g.cell_m) > 1e-6):
@@ -142,6 +163,12 @@ class Robot:
         return None
 
     def _on_peer_message(self, sender: str, msg: Message, t: float) -> None:
+        if isinstance(msg, LoopClosure):  # checked by _unfit
+            with self.clock.stage(Stage.LOOPS):
+                self.loops.add_shared(sender, msg.receiver_kf, msg.header.keyframe_id, msg.xyyaw, msg.fitness,
+                                      msg.header.T_odom_lidar)
+            self._sync_loops()
+            return
         self.frames.on_peer_frame(sender, msg.header.frame)
         self._peer_fix(sender, msg.header)
         if not isinstance(msg, (Submap25D, Submap2D)):
@@ -153,8 +180,10 @@ class Robot:
         with self.clock.stage(Stage.MAPPING):
             self.map.on_peer_submap(sender, msg.header.keyframe_id, grid, msg.header.T_odom_lidar)
         with self.clock.stage(Stage.LOOPS):
-            self.loops.add_peer(sender, msg.header.keyframe_id, grid, msg.header.T_odom_lidar)
+            self.loops.add_peer(sender, msg.header.keyframe_id, grid, msg.header.T_odom_lidar,
+                                t=msg.header.stamp)
         self._sync_loops()
+        self._send_loops(t)
 
     def _peer_fix(self, sender: str, h) -> None:
         """A peer's GNSS fix into the back end: the settled keyframe's, on its settled pose, once per
