@@ -15,8 +15,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
 
 import scaling  # noqa: E402
 
-# r0 and r2 30 frames apart: r2's first grid overlapped r0's last ones when they touched (70), and since a pair
-# is verified once and both robots hold its loop (loops.verify: newer), r2 then held r0's loops too
+# r0 and r2 30 frames apart: r2's first grid overlapped r0's last ones when they touched (70), and since a
+# pair is verified once and both robots hold its loop (loops.verify: newer), r2 then held r0's loops too
 CHAIN = [{"name": "r0", "start": 0, "stop": 55}, {"name": "r1", "start": 35, "stop": 105},
          {"name": "r2", "start": 85, "stop": 140}]
 

@@ -97,10 +97,9 @@ def _team(rule):
     a, b = LoopDetector(LoopParams(verify=rule), "a"), LoopDetector(LoopParams(verify=rule), "b")
 
     def deliver(src, dst, T_odom_src):
-        for s in src.take_outbox():
-            assert s.peer == dst.name and dst.unfit_shared(src.name, s.peer_kf, s.own_kf,
-                                                           src.own_stamps[s.own_kf]) is None
-            dst.add_shared(src.name, s.peer_kf, s.own_kf, s.xyyaw, s.fitness, T_odom_src[s.own_kf])
+        for s in src.take_outbox():  # s.xyyaw: T_src_dst
+            assert s.peer == dst.name and dst.unfit_shared(src.name, s.peer_kf, s.own_kf) is None
+            dst.add_shared(src.name, s.peer_kf, s.own_kf, s.xyyaw)
 
     odom_b = [T_odomB_world @ T for T in B]
     for k in range(20):
@@ -145,12 +144,13 @@ def test_two_robots_verify_each_pair_once_and_hold_the_same_loops():
 def test_a_loop_from_a_peer_is_refused_for_a_keyframe_we_lack_a_pair_we_verify_or_a_repeat():
     a, b, A, B = _team(VerifyRule.NEWER)
     s = a.received[0]  # b verified it: b's keyframe is the newer one
-    t_b = s.peer_kf + 0.5
-    assert a.unfit_shared("b", 99, s.peer_kf, t_b)[0] == "UnknownKeyframe"
-    assert a.unfit_shared("b", s.own_kf, s.peer_kf, t_b)[0] == "RepeatedLoop"
-    assert a.unfit_shared("b", s.own_kf, s.peer_kf, a.own_stamps[s.own_kf] - 0.1)[0] == "NotOurs"
-    untried = next(j for j in range(20) if (s.own_kf, "b", j) not in a._tried and j + 0.5 > s.own_kf)
-    assert a.unfit_shared("b", s.own_kf, untried, untried + 0.5) is None  # a pair b verifies, not yet sent
+    assert a.unfit_shared("b", 99, s.peer_kf)[0] == "UnknownKeyframe"
+    assert a.unfit_shared("b", s.own_kf, s.peer_kf)[0] == "RepeatedLoop"
+    ours = next(j for j in range(20) if j + 0.5 < s.own_kf)  # b's keyframe j is older than our s.own_kf
+    assert a.unfit_shared("b", s.own_kf, ours)[0] == "NotOurs"
+    untried = next(j for j in range(20) if (s.own_kf, "b", j) not in a.tried and j + 0.5 > s.own_kf)
+    assert a.unfit_shared("b", s.own_kf, untried) is None  # a pair b verifies, not yet sent
+    assert a.unfit_shared("b", s.own_kf, 500) is None  # b's submap 500 is not here yet: it would wait
     tie = LoopDetector(LoopParams(), "a")  # equal stamps: the greater name verifies
     assert not tie.verifies(5.0, "b", 5.0) and tie.verifies(5.0, "B", 5.0)
     assert list(tie.verifies([4.0, 5.0, 6.0], "b", 5.0)) == [False, False, True]

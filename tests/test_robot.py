@@ -45,7 +45,8 @@ def test_bad_messages_are_dropped_counted_and_the_robot_carries_on(caplog):
     assert "dropped a message from r1" in caplog.text
 
 
-def test_a_loop_from_a_peer_reaches_the_back_end_and_a_wrong_one_is_dropped_by_reason(tiny_sim_static):
+def test_a_loop_from_a_peer_is_checked_by_icp_and_reaches_the_back_end_and_a_wrong_one_is_dropped(
+        tiny_sim_static):
     from dslam.comm.messages import LoopClosure
     from dslam.loops.records import SharedLoop
 
@@ -54,24 +55,39 @@ def test_a_loop_from_a_peer_reaches_the_back_end_and_a_wrong_one_is_dropped_by_r
     for i in range(30):
         r0.step(tiny_sim_static.frame(i))
     n = len(r0.keyframes)
+    grid = r0.loops.own_grids[1]  # r1 stood where r0's keyframe 1 stands, its keyframes 50-53 all there
     T_peer = np.eye(4)
     T_peer[0, 3] = 3.0
 
-    def loop(receiver="r0", kf=1, peer_kf=50, stamp=100.0):  # r1's keyframe 50, after all of r0's
-        return encode(LoopClosure(Header("r1", peer_kf, stamp, T_peer), receiver, kf,
-                                  np.array([1.0, 0.5, 0.1]), 0.75))
+    def submap(kf, stamp=100.0):
+        return encode(Submap25D(Header("r1", kf, stamp, T_peer), grid.cell_m, grid.heights, grid.free))
 
-    r0.on_message("r1", loop(), 5.0)
+    def loop(receiver="r0", kf=1, peer_kf=50, xyyaw=(0.3, -0.2, 0.02)):  # T_r1kf_r0kf, sent by r1
+        return encode(LoopClosure(Header("r1", peer_kf, 100.0, np.eye(4)), receiver, kf, np.array(xyyaw),
+                                  0.75))
+
+    r0.on_message("r1", loop(), 5.0)  # before its submap: parked
+    assert not r0.loops.received and r0.inbox.counts()["loops_received"] == {"r1": 1}
+    r0.on_message("r1", submap(50), 5.0)
+    r0.on_message("r1", submap(51), 5.0)
     r0.on_message("r1", loop(peer_kf=51), 5.0)  # a second one: PCM accepts two that agree
-    r0.on_message("r1", loop(), 5.0)
+    r0.on_message("r1", loop(peer_kf=51), 5.0)
     r0.on_message("r1", loop(receiver="r2"), 5.0)  # r2's: ignored
     r0.on_message("r1", loop(kf=n + 5), 5.0)
-    r0.on_message("r1", loop(stamp=0.0, peer_kf=52), 5.0)  # older than our keyframe 1: ours to verify
+    r0.on_message("r1", submap(52, stamp=0.0), 5.0)  # older than our keyframe 1: the pair is ours to verify
+    r0.on_message("r1", loop(peer_kf=52), 5.0)
+    r0.on_message("r1", submap(53), 5.0)
+    r0.on_message("r1", loop(peer_kf=53, xyyaw=(0.0, 45.0, 0.0)), 5.0)  # a wrong pose: ICP does not fit
     assert r0.inbox.rejected == {"RepeatedLoop": 1, "UnknownKeyframe": 1, "NotOurs": 1}
-    assert r0.inbox.counts()["loops_received"] == {"r1": 2} and "r1" not in r0.inbox.peer_submaps
-    got = r0.loops.received[0]
-    assert (got.peer, got.own_kf, got.peer_kf, got.fitness) == ("r1", 1, 50, 0.75)
-    assert ("r1", 1, 50) in r0.sync.fed  # the back end holds it
+    assert r0.loops.refused == {"IcpRefused": 1}
+    got = {s.peer_kf: s for s in r0.loops.received}
+    assert sorted(got) == [50, 51] and got[50].own_kf == 1 and 0.5 <= got[50].fitness <= 1
+    # our ICP moved r1's grid back towards our keyframe's points (the truth is the identity; r1 sent 0.36 m,
+    # 0.02 rad off; 1 m cells leave a few decimetres along the street)
+    assert np.hypot(*got[50].xyyaw[:2]) < 0.25 and abs(got[50].xyyaw[2]) < 0.01
+    pcm = r0.loops.pcm["r1"].loops
+    assert all(np.array_equal(h.T_odom_peer, T_peer) for h in pcm)  # the pose of the submap, not the loop's
+    assert {("r1", 1, 50), ("r1", 1, 51)} <= r0.sync.fed  # the back end holds them
     # a loop of ours goes out on the loop topic, addressed to its peer, with our keyframe in the header
     heard = []
     bus.subscribe("r1", TOPIC[MsgKind.LOOP], lambda s, p, t: heard.append(decode(p)))

@@ -38,6 +38,7 @@ from dslam.loops.params import DEFAULT_MIN_SCORE, IntraParams, LoopParams, Place
 from dslam.loops.pcm import LoopHypothesis, Pcm
 from dslam.loops.records import Candidate, Query, SharedLoop
 from dslam.loops.se2 import from_xyyaw, to_xyyaw
+from dslam.loops.sharing import SharedLoopIntake
 from dslam.place.database import DescriptorDB, make_recognizer
 
 __all__ = ["DEFAULT_MIN_SCORE", "Candidate", "IntraParams", "LoopDetector", "LoopParams", "PlaceDescriptor",
@@ -97,13 +98,15 @@ class LoopDetector:
         self.peer_grids: dict[str, dict[int, HeightGrid]] = defaultdict(dict)
         self.peer_poses: dict[str, dict[int, np.ndarray]] = defaultdict(dict)
         self._peer_stamps: dict[str, list[float]] = defaultdict(list)  # in each peer database's order
+        self.peer_stamps: dict[str, dict[int, float]] = defaultdict(dict)  # by peer keyframe (s)
         self.pcm: dict[str, Pcm] = {}
         self.candidates: list[Candidate] = []
         self.queries: list[Query] = []
         self.outbox: list[SharedLoop] = []  # loops verified for a peer, until the robot sends them
-        self.received: list[SharedLoop] = []  # loops peers verified for us (T_own_peer), as taken
+        self.received: list[SharedLoop] = []  # loops peers verified for us, as our ICP refined them
         self.timing_ms: dict[str, list[float]] = defaultdict(list)
-        self._tried: set[tuple[int, str, int]] = set()
+        self.tried: set[tuple[int, str, int]] = set()  # pairs verified here or taken from the peer
+        self.shared = SharedLoopIntake(self)
 
     def _describe(self, grid: HeightGrid):
         t0 = time.perf_counter()
@@ -180,40 +183,31 @@ class LoopDetector:
         desc = self._describe(grid)
         self.peer_db[peer].add(kf, desc)
         self._peer_stamps[peer].append(t)
+        self.peer_stamps[peer][kf] = t
         self.peer_grids[peer][kf], self.peer_poses[peer][kf] = grid, T_odom_peer
         allowed = self.verifies(self._db_stamps, peer, t)
         found = self._query(peer, kf, self.own_db, self.name, desc, allowed)
         if found is not None:
             m, xyyaw = found
             self._candidate(m.key, peer, kf, m.score, xyyaw)
+        self.shared.on_submap(peer, kf)
 
-    def add_shared(self, peer: str, own_kf: int, peer_kf: int, xyyaw_peer_own: np.ndarray, fitness: float,
-                   T_odom_peer: np.ndarray) -> None:
+    def add_shared(self, peer: str, own_kf: int, peer_kf: int, xyyaw_peer_own: np.ndarray) -> None:
         """A loop ``peer`` verified: our keyframe ``own_kf`` at ``xyyaw_peer_own`` (x, y in m, yaw in rad)
-        in its keyframe ``peer_kf`` (posed ``T_odom_peer`` in its odometry frame), ICP ``fitness``, into that
-        peer's PCM set. The caller has checked it (:meth:`unfit_shared`)."""
-        self._peer(peer)
-        self._tried.add((own_kf, peer, peer_kf))
-        T_own_peer = inv(from_xyyaw(xyyaw_peer_own))
-        self.received.append(SharedLoop(peer, own_kf, peer_kf, to_xyyaw(T_own_peer), float(fitness)))
-        self.pcm[peer].add(LoopHypothesis(own_kf, peer_kf, T_own_peer, self.own_poses[own_kf], T_odom_peer))
+        in its keyframe ``peer_kf``; checked by the caller (:meth:`unfit_shared`), then by ICP
+        (:mod:`dslam.loops.sharing`)."""
+        self.shared.take(peer, own_kf, peer_kf, xyyaw_peer_own)
 
-    def unfit_shared(self, peer: str, own_kf: int, peer_kf: int, peer_t: float) -> tuple[str, str] | None:
+    def unfit_shared(self, peer: str, own_kf: int, peer_kf: int) -> tuple[str, str] | None:
         """Why a loop from ``peer`` cannot be taken, as (reason, what), or None: it names a keyframe we do
-        not have, a pair we verify ourselves, or one already in its PCM set."""
-        if own_kf not in self.own_poses:
-            return "UnknownKeyframe", f"a loop to keyframe {own_kf}, which is not ours"
-        if self.verifies(self.own_stamps[own_kf], peer, peer_t):
-            return "NotOurs", f"a loop between our keyframe {own_kf} and its {peer_kf}, a pair we verify"
-        if (own_kf, peer, peer_kf) in self._tried:
-            return "RepeatedLoop", f"the loop between our keyframe {own_kf} and its {peer_kf} again"
-        return None
+        not have, a pair we verify ourselves or one already tried, or one too many."""
+        return self.shared.unfit(peer, own_kf, peer_kf)
 
     def _candidate(self, own_kf: int, peer: str, peer_kf: int, score: float, coarse: np.ndarray) -> None:
         key = (own_kf, peer, peer_kf)
-        if key in self._tried:
+        if key in self.tried:
             return
-        self._tried.add(key)
+        self.tried.add(key)
         intra = peer == self.name
         source = self.own_grids[peer_kf] if intra else self.peer_grids[peer][peer_kf]
         T_odom_source = self.own_poses[peer_kf] if intra else self.peer_poses[peer][peer_kf]
@@ -237,6 +231,11 @@ class LoopDetector:
         if not intra and self.params.verify is VerifyRule.NEWER:
             self.outbox.append(SharedLoop(peer, own_kf, peer_kf, np.asarray(c.refined, float),
                                           float(r.fitness)))
+
+    @property
+    def refused(self) -> dict[str, int]:
+        """Loops from peers that the inbox let through and a later check refused, by reason."""
+        return dict(self.shared.refused)
 
     def take_outbox(self) -> list[SharedLoop]:
         """The loops verified for peers since the last call (the robot sends them)."""

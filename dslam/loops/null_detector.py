@@ -8,6 +8,7 @@ class NullLoopDetector:
     """No loop detection: grids are taken and forgotten, no loop is ever accepted, sent or taken."""
 
     pcm: dict = {}
+    refused: dict = {}
     name = ""
 
     def add_own(self, *a, **k) -> None: ...

@@ -189,7 +189,8 @@ def _read_robot(d: Path) -> RobotResult:
         r.loops = LoopsResult(j["candidates"], j["queries"], j["pcm_loops"], j["pcm_accepted"],
                               {int(k): v for k, v in j["own_poses"].items()},
                               {p: {int(k): v for k, v in d_.items()} for p, d_ in j["peer_poses"].items()},
-                              _grids_from("own", g), peer_grids, j["timing_ms"], j["received"])
+                              _grids_from("own", g), peer_grids, j["timing_ms"],
+                              j.get("received", []))  # absent before issue 19's shared loops
     if meta["parts"]["map"]:
         r.map = _map_from(_load(d / "map.npz"), meta["map"])
     return r

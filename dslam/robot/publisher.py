@@ -1,6 +1,6 @@
 """A robot's outgoing messages: each keyframe's submap in every variant the config names, encoded once (the
 variants in ``comm.send`` go on the bus, those in ``comm.measure`` are only sized), and the loops it
-verified for a peer, each on that peer's loop topic."""
+verified for a peer, on the loop topic, each addressed to its peer."""
 
 from __future__ import annotations
 
@@ -51,7 +51,6 @@ class Publisher:
         self.variants = list(dict.fromkeys(list(comm.send) + list(comm.measure)))
         self.covariance = np.diag([comm.pose_sigma_rad**2] * 3 + [comm.pose_sigma_m**2] * 3)
         self.submap_bytes: dict[str, list[int]] = defaultdict(list)
-        self.loop_bytes: list[int] = []
         self.muted = False  # while a checkpoint is replayed: nothing is published
         # the last keyframes' sent payloads (topic, bytes, time), kept while muted too: a robot resumed from
         # its checkpoint sends them again, for the peers that missed them just before it stopped (a
@@ -78,7 +77,6 @@ class Publisher:
         """A loop verified for ``msg.receiver``, on the loop topic (the others ignore it). A resumed robot
         finds it again, muted, and does not resend it: the peer keeps the one it took."""
         data = encode(msg)
-        self.loop_bytes.append(len(data))
         if not self.muted:
             self.bus.publish(self.name, TOPIC[msg.kind], data, t)
 

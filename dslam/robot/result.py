@@ -37,7 +37,8 @@ def robot_result(robot, extra: dict) -> RobotResult:
     front = robot.front
     counters = {"frames": len(front.times), "keyframes": len(kfs), "empty_frames": front.empty_frames,
                 "points_per_scan": front.points_total / max(len(front.times), 1),
-                **robot.inbox.counts(), **robot.sync.counts(), "joined_shared_frame_at_s": robot.joined_at_s}
+                **robot.inbox.counts(), "loops_refused": robot.loops.refused, **robot.sync.counts(),
+                "joined_shared_frame_at_s": robot.joined_at_s}
     broken = getattr(robot.backend, "broken", None)  # the sliding window fell back on the global graph
     counters["failures"] = list(robot.failures) + ([f"sliding window: {broken}"] if broken else [])
     frame = robot.shared_frame()

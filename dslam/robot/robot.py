@@ -153,8 +153,7 @@ class Robot:
         """Why a peer's submap cannot be ours to use (the team shares one grid config: a grid of another
         shape would also make the place recogniser build an operator for it), or None."""
         if isinstance(msg, LoopClosure):  # addressed to us (the inbox ignores the others)
-            return self.loops.unfit_shared(msg.header.robot, msg.receiver_kf, msg.header.keyframe_id,
-                                           msg.header.stamp)
+            return self.loops.unfit_shared(msg.header.robot, msg.receiver_kf, msg.header.keyframe_id)
         g = self.cfg.grid
         grid = msg.heights if isinstance(msg, Submap25D) else getattr(msg, "occupancy", None)
         if grid is not None and (grid.shape != (g.size_y, g.size_x) or abs(msg.cell_m - g.cell_m) > 1e-6):
@@ -165,8 +164,7 @@ class Robot:
     def _on_peer_message(self, sender: str, msg: Message, t: float) -> None:
         if isinstance(msg, LoopClosure):  # checked by _unfit
             with self.clock.stage(Stage.LOOPS):
-                self.loops.add_shared(sender, msg.receiver_kf, msg.header.keyframe_id, msg.xyyaw, msg.fitness,
-                                      msg.header.T_odom_lidar)
+                self.loops.add_shared(sender, msg.receiver_kf, msg.header.keyframe_id, msg.xyyaw)
             self._sync_loops()
             return
         self.frames.on_peer_frame(sender, msg.header.frame)

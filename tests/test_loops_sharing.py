@@ -1,0 +1,57 @@
+"""The receiving side of loops a peer verified (dslam.loops.sharing): parked until the peer's submap is
+here, bounded per peer keyframe and in what waits, checked by ICP on our own points."""
+
+import numpy as np
+
+from dslam.core.geometry import se2_to_T
+from dslam.loops.detector import LoopDetector, LoopParams
+from dslam.loops.se2 import to_xyyaw
+from dslam.loops.sharing import MAX_PENDING, MAX_PER_PEER_KEYFRAME
+from tests.helpers import box_scene, grid_seen_from
+from tests.test_loops_detector import _local
+
+SCENE = box_scene(5, n_boxes=90, extent=120.0)
+
+
+def _robot_a(n=6):
+    """Robot a with ``n`` keyframes 4 m apart along x, stamped 10 s on."""
+    det = LoopDetector(LoopParams(), "a")
+    for k in range(n):
+        T = se2_to_T(4.0 * k, 0.0, 0.0)
+        det.add_own(k, grid_seen_from(SCENE, T), T, _local(T), t=10.0 + k)
+    return det
+
+
+def _from_b(det, kf, at_a_kf, t=100.0):
+    """b's submap of its keyframe ``kf``, taken where a's keyframe ``at_a_kf`` stands."""
+    T = se2_to_T(4.0 * at_a_kf, 0.0, 0.0)
+    det.add_peer("b", kf, grid_seen_from(SCENE, T), T, t=t)
+
+
+def test_a_loop_waits_for_its_submap_and_is_refused_if_the_pair_turns_out_to_be_ours():
+    det = _robot_a()
+    T_b_a = to_xyyaw(np.eye(4))
+    assert det.unfit_shared("b", 2, 7) is None
+    det.add_shared("b", 2, 7, T_b_a)  # b's keyframe 7 not here: waits
+    det.add_shared("b", 3, 8, T_b_a)
+    assert not det.received and len(det.shared.pending["b"]) == 2
+    _from_b(det, 7, 2)
+    assert [(s.own_kf, s.peer_kf) for s in det.received] == [(2, 7)]  # checked by ICP, taken
+    _from_b(det, 8, 3, t=0.0)  # older than our keyframe 3: a pair we verify, the loop was not b's to send
+    assert det.refused == {"NotOurs": 1} and len(det.received) == 1 and not det.shared.pending["b"]
+
+
+def test_what_waits_and_what_one_peer_keyframe_takes_are_bounded():
+    det = _robot_a()
+    for i in range(MAX_PENDING):
+        assert det.unfit_shared("b", 0, 1000 + i) is None
+        det.add_shared("b", 0, 1000 + i, np.zeros(3))
+    assert det.unfit_shared("b", 0, 5000)[0] == "LoopsPending"
+    _from_b(det, 0, 0)
+    for own in range(MAX_PER_PEER_KEYFRAME):
+        assert det.unfit_shared("b", own, 0) is None
+        det.add_shared("b", own, 0, to_xyyaw(se2_to_T(4.0 * own, 0.0, 0.0)))  # T_b0_a(own): a's own 4 m on
+    assert det.unfit_shared("b", MAX_PER_PEER_KEYFRAME, 0)[0] == "LoopLimit"
+    assert len(det.received) == MAX_PER_PEER_KEYFRAME
+    for s in det.received:  # our ICP keeps the pose where it fits: a's keyframe 4 m * own ahead of b's 0
+        assert np.allclose(s.xyyaw, [-4.0 * s.own_kf, 0.0, 0.0], atol=0.2)
