@@ -99,7 +99,7 @@ def _team(rule):
     def deliver(src, dst, T_odom_src):
         for s in src.take_outbox():  # s.xyyaw: T_src_dst
             assert s.peer == dst.name and dst.unfit_shared(src.name, s.peer_kf, s.own_kf) is None
-            dst.add_shared(src.name, s.peer_kf, s.own_kf, s.xyyaw)
+            dst.add_shared(src.name, s.peer_kf, s.own_kf, s.xyyaw, s.fitness)
 
     odom_b = [T_odomB_world @ T for T in B]
     for k in range(20):

@@ -1,5 +1,5 @@
 """The receiving side of loops a peer verified (dslam.loops.sharing): parked until the peer's submap is
-here, bounded per peer keyframe and in what waits, checked by ICP on our own points."""
+here, bounded per peer keyframe and in what waits, entered with the pose the peer's submap gave."""
 
 import numpy as np
 
@@ -32,11 +32,12 @@ def test_a_loop_waits_for_its_submap_and_is_refused_if_the_pair_turns_out_to_be_
     det = _robot_a()
     T_b_a = to_xyyaw(np.eye(4))
     assert det.unfit_shared("b", 2, 7) is None
-    det.add_shared("b", 2, 7, T_b_a)  # b's keyframe 7 not here: waits
-    det.add_shared("b", 3, 8, T_b_a)
+    det.add_shared("b", 2, 7, T_b_a, 0.8)  # b's keyframe 7 not here: waits
+    det.add_shared("b", 3, 8, T_b_a, 0.8)
     assert not det.received and len(det.shared.pending["b"]) == 2
     _from_b(det, 7, 2)
-    assert [(s.own_kf, s.peer_kf) for s in det.received] == [(2, 7)]  # checked by ICP, taken
+    assert [(s.own_kf, s.peer_kf) for s in det.received] == [(2, 7)]  # its submap came: taken
+    assert np.array_equal(det.pcm["b"].loops[-1].T_odom_peer, det.peer_poses["b"][7])
     _from_b(det, 8, 3, t=0.0)  # older than our keyframe 3: a pair we verify, the loop was not b's to send
     assert det.refused == {"NotOurs": 1} and len(det.received) == 1 and not det.shared.pending["b"]
 
@@ -45,13 +46,13 @@ def test_what_waits_and_what_one_peer_keyframe_takes_are_bounded():
     det = _robot_a()
     for i in range(MAX_PENDING):
         assert det.unfit_shared("b", 0, 1000 + i) is None
-        det.add_shared("b", 0, 1000 + i, np.zeros(3))
+        det.add_shared("b", 0, 1000 + i, np.zeros(3), 0.8)
     assert det.unfit_shared("b", 0, 5000)[0] == "LoopsPending"
     _from_b(det, 0, 0)
     for own in range(MAX_PER_PEER_KEYFRAME):
         assert det.unfit_shared("b", own, 0) is None
-        det.add_shared("b", own, 0, to_xyyaw(se2_to_T(4.0 * own, 0.0, 0.0)))  # T_b0_a(own): a's own 4 m on
+        det.add_shared("b", own, 0, to_xyyaw(se2_to_T(4.0 * own, 0.0, 0.0)), 0.8)  # T_b0_a(own)
     assert det.unfit_shared("b", MAX_PER_PEER_KEYFRAME, 0)[0] == "LoopLimit"
     assert len(det.received) == MAX_PER_PEER_KEYFRAME
-    for s in det.received:  # our ICP keeps the pose where it fits: a's keyframe 4 m * own ahead of b's 0
-        assert np.allclose(s.xyyaw, [-4.0 * s.own_kf, 0.0, 0.0], atol=0.2)
+    for s in det.received:  # T_a(own)_b0: b's keyframe 0 lies 4 m * own behind a's keyframe
+        assert np.allclose(s.xyyaw, [-4.0 * s.own_kf, 0.0, 0.0])

@@ -45,10 +45,12 @@ def test_bad_messages_are_dropped_counted_and_the_robot_carries_on(caplog):
     assert "dropped a message from r1" in caplog.text
 
 
-def test_a_loop_from_a_peer_is_checked_by_icp_and_reaches_the_back_end_and_a_wrong_one_is_dropped(
+def test_a_loop_from_a_peer_waits_for_its_submap_reaches_the_back_end_and_a_wrong_one_is_dropped(
         tiny_sim_static):
     from dslam.comm.messages import LoopClosure
+    from dslam.core.geometry import inv
     from dslam.loops.records import SharedLoop
+    from dslam.loops.se2 import from_xyyaw
 
     bus = InProcessBus()
     r0 = Robot("r0", CFG, bus)
@@ -76,15 +78,12 @@ def test_a_loop_from_a_peer_is_checked_by_icp_and_reaches_the_back_end_and_a_wro
     r0.on_message("r1", loop(kf=n + 5), 5.0)
     r0.on_message("r1", submap(52, stamp=0.0), 5.0)  # older than our keyframe 1: the pair is ours to verify
     r0.on_message("r1", loop(peer_kf=52), 5.0)
-    r0.on_message("r1", submap(53), 5.0)
-    r0.on_message("r1", loop(peer_kf=53, xyyaw=(0.0, 45.0, 0.0)), 5.0)  # a wrong pose: ICP does not fit
+    r0.on_message("r1", loop(peer_kf=60), 5.0)  # its submap never comes: it waits, bounded
     assert r0.inbox.rejected == {"RepeatedLoop": 1, "UnknownKeyframe": 1, "NotOurs": 1}
-    assert r0.loops.refused == {"IcpRefused": 1}
     got = {s.peer_kf: s for s in r0.loops.received}
-    assert sorted(got) == [50, 51] and got[50].own_kf == 1 and 0.5 <= got[50].fitness <= 1
-    # our ICP moved r1's grid back towards our keyframe's points (the truth is the identity; r1 sent 0.36 m,
-    # 0.02 rad off; 1 m cells leave a few decimetres along the street)
-    assert np.hypot(*got[50].xyyaw[:2]) < 0.25 and abs(got[50].xyyaw[2]) < 0.01
+    assert sorted(got) == [50, 51] and got[50].own_kf == 1 and got[50].fitness == 0.75
+    assert np.allclose(from_xyyaw(got[50].xyyaw), inv(from_xyyaw([0.3, -0.2, 0.02])))  # T_r0kf_r1kf
+    assert list(r0.loops.shared.pending["r1"]) == [60]
     pcm = r0.loops.pcm["r1"].loops
     assert all(np.array_equal(h.T_odom_peer, T_peer) for h in pcm)  # the pose of the submap, not the loop's
     assert {("r1", 1, 50), ("r1", 1, 51)} <= r0.sync.fed  # the back end holds them

@@ -103,7 +103,7 @@ class LoopDetector:
         self.candidates: list[Candidate] = []
         self.queries: list[Query] = []
         self.outbox: list[SharedLoop] = []  # loops verified for a peer, until the robot sends them
-        self.received: list[SharedLoop] = []  # loops peers verified for us, as our ICP refined them
+        self.received: list[SharedLoop] = []  # loops peers verified for us (T_own_peer), as taken
         self.timing_ms: dict[str, list[float]] = defaultdict(list)
         self.tried: set[tuple[int, str, int]] = set()  # pairs verified here or taken from the peer
         self.shared = SharedLoopIntake(self)
@@ -192,11 +192,12 @@ class LoopDetector:
             self._candidate(m.key, peer, kf, m.score, xyyaw)
         self.shared.on_submap(peer, kf)
 
-    def add_shared(self, peer: str, own_kf: int, peer_kf: int, xyyaw_peer_own: np.ndarray) -> None:
+    def add_shared(self, peer: str, own_kf: int, peer_kf: int, xyyaw_peer_own: np.ndarray,
+                   fitness: float) -> None:
         """A loop ``peer`` verified: our keyframe ``own_kf`` at ``xyyaw_peer_own`` (x, y in m, yaw in rad)
-        in its keyframe ``peer_kf``; checked by the caller (:meth:`unfit_shared`), then by ICP
-        (:mod:`dslam.loops.sharing`)."""
-        self.shared.take(peer, own_kf, peer_kf, xyyaw_peer_own)
+        in its keyframe ``peer_kf``, with its ICP ``fitness``; checked by the caller (:meth:`unfit_shared`),
+        into PCM once the submap of ``peer_kf`` is here (:mod:`dslam.loops.sharing`)."""
+        self.shared.take(peer, own_kf, peer_kf, xyyaw_peer_own, fitness)
 
     def unfit_shared(self, peer: str, own_kf: int, peer_kf: int) -> tuple[str, str] | None:
         """Why a loop from ``peer`` cannot be taken, as (reason, what), or None: it names a keyframe we do

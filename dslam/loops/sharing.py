@@ -1,25 +1,23 @@
 """Loops a peer verified for us (``loops.verify: newer``, :mod:`dslam.loops.detector`): checked, parked
-until the submap of the peer's keyframe is here, refined by one ICP from the pose sent, then into that
-peer's PCM set.
+until the submap of the peer's keyframe is here, then into that peer's PCM set.
 
-The peer did the costly part, the place-recognition search over its database; we check its answer on
-our own points, as we would our own candidate's: a wrong pose from a faulty peer does not converge, and
-the loop holds the peer keyframe's pose from its submap, as our own candidates do, never one the loop
-message brings. A peer's loops are bounded by its submaps: at most ``MAX_PER_PEER_KEYFRAME`` a peer
+The peer verified the pair as we verify ours (RING, then ICP onto its own points, fitness 0.5); the loop
+joins PCM with the peer keyframe's stamp and pose from its submap, as our own candidates do, never with
+those the loop message brings. We do not run ICP on it again: the two directions of one pair differ
+(each grid covers the road behind its robot), and on the demo our ICP from the pose sent refused 22 of
+35 true loops. A peer's loops are bounded by its submaps: at most ``MAX_PER_PEER_KEYFRAME`` a peer
 keyframe (an honest peer sends one for each of its queries that found the keyframe, rarely two), and at
 most ``MAX_PENDING`` parked a peer.
 """
 
 from __future__ import annotations
 
-import time
 from collections import Counter, defaultdict
 from dataclasses import dataclass
 
 import numpy as np
 
 from dslam.core.geometry import inv
-from dslam.loops.icp import as_target, refine
 from dslam.loops.pcm import LoopHypothesis, Pcm
 from dslam.loops.records import SharedLoop
 from dslam.loops.se2 import from_xyyaw, to_xyyaw
@@ -33,6 +31,7 @@ class _Offer:
     own_kf: int
     peer_kf: int
     xyyaw_own_peer: np.ndarray  # T_own_peer as the peer sent it (m, m, rad)
+    fitness: float  # the peer's ICP inlier share
 
 
 class SharedLoopIntake:
@@ -67,14 +66,14 @@ class SharedLoopIntake:
             return "LoopLimit", f"a loop to {peer}'s keyframe {peer_kf}, which has {MAX_PER_PEER_KEYFRAME}"
         return None
 
-    def take(self, peer: str, own_kf: int, peer_kf: int, xyyaw_peer_own: np.ndarray) -> None:
+    def take(self, peer: str, own_kf: int, peer_kf: int, xyyaw_peer_own: np.ndarray, fitness: float) -> None:
         """A loop the inbox let through (:meth:`unfit`): our keyframe ``own_kf`` at ``xyyaw_peer_own`` (x,
-        y in m, yaw in rad) in the peer's keyframe ``peer_kf``."""
-        offer = _Offer(own_kf, peer_kf, to_xyyaw(inv(from_xyyaw(xyyaw_peer_own))))
+        y in m, yaw in rad) in the peer's keyframe ``peer_kf``, the peer's ICP ``fitness``."""
+        offer = _Offer(own_kf, peer_kf, to_xyyaw(inv(from_xyyaw(xyyaw_peer_own))), float(fitness))
         if peer_kf not in self.det.peer_grids.get(peer, {}):
             self.pending[peer].setdefault(peer_kf, []).append(offer)
             return
-        self._check(peer, offer)
+        self._enter(peer, offer)
 
     def on_submap(self, peer: str, peer_kf: int) -> None:
         """The peer's submap of ``peer_kf`` arrived: the loops parked for it are checked now."""
@@ -82,25 +81,16 @@ class SharedLoopIntake:
             if (why := self._unfit_held(peer, offer.own_kf, peer_kf)) is not None:
                 self.refused[why[0]] += 1
                 continue
-            self._check(peer, offer)
+            self._enter(peer, offer)
 
-    def _check(self, peer: str, offer: _Offer) -> None:
-        """One ICP from the pose sent onto our keyframe's points; a loop that converges joins PCM."""
-        det, key = self.det, (offer.own_kf, peer, offer.peer_kf)
-        det.tried.add(key)
+    def _enter(self, peer: str, offer: _Offer) -> None:
+        """The loop into the peer's PCM set, with the peer keyframe's pose from its submap."""
+        det = self.det
+        det.tried.add((offer.own_kf, peer, offer.peer_kf))
         self.per_peer_kf[(peer, offer.peer_kf)] += 1
-        t0 = time.perf_counter()
-        if isinstance(det.own_targets[offer.own_kf], np.ndarray):
-            det.own_targets[offer.own_kf] = as_target(det.own_targets[offer.own_kf])
-        r = refine(det.peer_grids[peer][offer.peer_kf], det.own_targets[offer.own_kf], offer.xyyaw_own_peer,
-                   det.params.icp)
-        det.timing_ms["icp_shared"].append(1000 * (time.perf_counter() - t0))
-        if not r.converged:
-            self.refused["IcpRefused"] += 1
-            return
         if peer not in det.pcm:
             det.pcm[peer] = Pcm(det.params.pcm)
-        det.received.append(SharedLoop(peer, offer.own_kf, offer.peer_kf, np.asarray(r.xyyaw, float),
-                                       float(r.fitness)))
-        det.pcm[peer].add(LoopHypothesis(offer.own_kf, offer.peer_kf, from_xyyaw(r.xyyaw),
+        det.received.append(SharedLoop(peer, offer.own_kf, offer.peer_kf, offer.xyyaw_own_peer,
+                                       offer.fitness))
+        det.pcm[peer].add(LoopHypothesis(offer.own_kf, offer.peer_kf, from_xyyaw(offer.xyyaw_own_peer),
                                          det.own_poses[offer.own_kf], det.peer_poses[peer][offer.peer_kf]))

@@ -164,7 +164,7 @@ class Robot:
     def _on_peer_message(self, sender: str, msg: Message, t: float) -> None:
         if isinstance(msg, LoopClosure):  # checked by _unfit
             with self.clock.stage(Stage.LOOPS):
-                self.loops.add_shared(sender, msg.receiver_kf, msg.header.keyframe_id, msg.xyyaw)
+                self.loops.add_shared(sender, msg.receiver_kf, msg.header.keyframe_id, msg.xyyaw, msg.fitness)
             self._sync_loops()
             return
         self.frames.on_peer_frame(sender, msg.header.frame)
