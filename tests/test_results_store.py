@@ -121,3 +121,22 @@ def test_the_joint_frame_needs_only_the_references_truth_not_its_result(team, tm
         write_truth(tmp_path / "r1", v.spec.name, Truth.of_view(v))
     joint = joint_ate(read_run(tmp_path, ["r0", "r1"]))
     assert joint["robots_in_shared_frame"] == ["r1"] and joint["backend"]["r1"] < 1.0
+
+
+def test_a_result_written_before_loops_were_shared_still_reads(team, tmp_path):
+    """Issue 19 changed the online queries' record (both ways, with the database robot and id range) and
+    added the loops peers sent; an older folder's loops read as the robot's queries against its own."""
+    import json
+
+    from dslam.results import read_robot
+
+    d = write_robot(tmp_path, team.robots[0].result())
+    loops = json.loads((d / "loops.json").read_text())
+    loops.pop("received")
+    for q in loops["queries"]:  # the old form: a peer's submap against our keyframes below db_size
+        q.update(peer=q.pop("robot"), peer_kf=q.pop("kf"), top_own_kf=q.pop("top"), db_size=q.pop("db_hi"))
+        del q["db"], q["db_lo"]
+    (d / "loops.json").write_text(json.dumps(loops))
+    old = read_robot(d).loops
+    assert old.received == [] and old.queries
+    assert all(q.db == "r0" and q.db_lo == 0 for q in old.queries)

@@ -22,6 +22,17 @@ TYPES: dict[str, type] = {t.__name__: t for t in (Candidate, Query, SharedLoop, 
                                                    GnssObs, *get_args(BackendEvent))}
 
 
+def _query_v1(f: dict) -> dict:
+    """A :class:`Query` as results before issue 19 wrote it: a peer's submap (or, under the robot's own name,
+    its new keyframe) against the robot's keyframes below ``db_size``. ``db`` is the robot itself, which the
+    reader fills in (:func:`dslam.results.store.read_robot`)."""
+    return {"robot": f["peer"], "kf": f["peer_kf"], "db": None, "top": f["top_own_kf"], "score": f["score"],
+            "db_lo": 0, "db_hi": f["db_size"]}
+
+
+UPGRADES = {("Query", "db_size"): _query_v1}  # (record type, a field only its older form has) -> upgrade
+
+
 def to_json(x: Any) -> Any:
     """A JSON-ready tree of ``x`` (registered dataclasses, arrays, tuples, lists, dicts, scalars)."""
     if dataclasses.is_dataclass(x) and not isinstance(x, type):
@@ -56,5 +67,9 @@ def from_json(x: Any) -> Any:
         cls = TYPES.get(x["__type__"])
         if cls is None:
             raise DataError(f"unknown result record type {x['__type__']!r}")
-        return cls(**{k: from_json(v) for k, v in x.items() if k != "__type__"})
+        fields = {k: from_json(v) for k, v in x.items() if k != "__type__"}
+        for (name, old_field), upgrade in UPGRADES.items():
+            if name == x["__type__"] and old_field in fields:
+                fields = upgrade(fields)
+        return cls(**fields)
     return {k: from_json(v) for k, v in x.items()}

@@ -184,6 +184,8 @@ def _read_robot(d: Path) -> RobotResult:
                                   from_json(_read_json(d / "backend_events.json")))
     if meta["parts"]["loops"]:
         j = from_json(_read_json(d / "loops.json"))
+        for q in j["queries"]:  # a query of an older result: against the robot's own keyframes
+            q.db = meta["name"] if q.db is None else q.db
         g = _load(d / "grids.npz")
         peer_grids = {str(p): _grids_from(f"peer{n}", g) for n, p in enumerate(g["peers"])}
         r.loops = LoopsResult(j["candidates"], j["queries"], j["pcm_loops"], j["pcm_accepted"],
