@@ -288,7 +288,22 @@ verified candidate.
   candidate), mapping 11.9 / 18.8 s, keyframes and submaps 4.8 / 7.6 s; the same 56 + 14 loops, joint ATE
   3.110 / 3.027 m (3.113 / 3.025 m before; median ICP error 0.079 -> 0.080 m), the map's figures to 1e-5.
   Step by step, each `make demo` alone: the ICP stop 1.31 -> 1.29x (r0), the batched scores 1.27x, the
-  batched tests 1.26x. The
+  batched tests 1.26x. At 6c75686 (a pair of two robots' keyframes verified once, by the robot whose
+  keyframe is newer, which sends the loop: `loops.verify: newer`,
+  [docs/loops.md](../docs/loops.md#who-verifies-a-pair)) **1.21x / 1.18x** (odometry 154.5 / 269.3 s),
+  loops 14.8 / 19.0 s, 0.096 / 0.070 of the odometry; the hour before, `dslam run
+  configs/kitti08_2robots.yaml --set loops.verify=both` at 89915f1 gave 1.27x / 1.19x, loops 0.154 / 0.089
+  of the odometry, with c8b65a7's loops and ATE to the bit. r0 ran 546 queries instead of 986
+  (verification 7.3 against 15.0 s) and ICP on 62 candidates instead of 92. Each robot now holds the loops
+  of both: 35 between robots each, the same 35 on both, 70 in all and 14 own, none false (56 + 14 before),
+  recall@1 0.795 (each pair's query now runs once: 44 queries with a revisit against 88), PCM with 30 %
+  outliers 0 of 20 accepted; own-frame ATE 1.119 / 1.890 m (1.113 / 1.888 m before); joint ATE 3.53 /
+  2.78 m (3.11 / 3.03 m before; over both robots' frames together 3.09 against 3.06 m: the frame
+  transform moved, odometry placed with it went 3.50 / 3.70 -> 3.79 / 3.48 m); the map's dynamic and
+  static figures to 1e-4, its distance to the truth in the shared frame, which follows the frame
+  transform, 1.41 -> 2.59 m (r0's own points, median) and 1.66 -> 1.90 m (r1's). The loops themselves
+  are as good: median error of the accepted loops 0.073 / 0.063 m for a robot's own and 0.060 / 0.063 m
+  for those its peer sent (r0 / r1), against 0.069 / 0.083 m before. The
   global map holds 10.8 / 13.1 bytes a point (26.9 / 18.9 MB per km). In a networked robot the back half runs beside the
   odometry, so a scan's pose waits on none of it: [bench_latency.md](#bench_latencymd) (pose p99 1.09 / 1.00x KISS-ICP alone, 1.16 / 1.40x
   with the back half inline).
