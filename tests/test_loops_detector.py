@@ -89,28 +89,32 @@ def test_a_robot_closes_loops_on_its_own_path_but_not_with_its_recent_keyframes(
     assert off.accepted("a") == [] and off.queries == []
 
 
-def _team(rule):
+def _team(rule, delay=0):
     """A and B on the street of ``_robot_poses``, their keyframes interleaved in time (A's at k s, B's at
-    k + 0.5 s), each submap delivered at once and each loop sent straight to its peer."""
+    k + 0.5 s), A's submaps delivered at once, B's ``delay`` keyframes late, each loop sent straight to its
+    peer."""
     A, B = _robot_poses()
     T_odomB_world = se2_to_T(7.0, -3.0, 0.7)
     a, b = LoopDetector(LoopParams(verify=rule), "a"), LoopDetector(LoopParams(verify=rule), "b")
 
-    def deliver(src, dst, T_odom_src):
+    def deliver(src, dst):
         for s in src.take_outbox():  # s.xyyaw: T_src_dst
             assert s.peer == dst.name and dst.unfit_shared(src.name, s.peer_kf, s.own_kf) is None
             dst.add_shared(src.name, s.peer_kf, s.own_kf, s.xyyaw, s.fitness)
 
     odom_b = [T_odomB_world @ T for T in B]
-    for k in range(20):
-        ga, gb = grid_seen_from(SCENE, A[k]), grid_seen_from(SCENE, B[k])
-        a.add_own(k, ga, A[k], _local(A[k]), t=float(k))
-        b.add_peer("a", k, ga, A[k], t=float(k))
-        deliver(b, a, odom_b)
-        b.add_own(k, gb, odom_b[k], _local(B[k]), t=k + 0.5)
-        a.add_peer("b", k, gb, odom_b[k], t=k + 0.5)
-        deliver(a, b, A)
-    deliver(b, a, odom_b)
+    grids_b = [grid_seen_from(SCENE, T) for T in B]
+    for k in range(20 + delay):
+        if k < 20:
+            ga = grid_seen_from(SCENE, A[k])
+            a.add_own(k, ga, A[k], _local(A[k]), t=float(k))
+            b.add_peer("a", k, ga, A[k], t=float(k))
+            deliver(b, a)
+            b.add_own(k, grids_b[k], odom_b[k], _local(B[k]), t=k + 0.5)
+        if k >= delay:
+            a.add_peer("b", k - delay, grids_b[k - delay], odom_b[k - delay], t=k - delay + 0.5)
+        deliver(a, b)
+    deliver(b, a)
     return a, b, A, B
 
 
@@ -139,6 +143,18 @@ def test_two_robots_verify_each_pair_once_and_hold_the_same_loops():
     assert not both_a.received and not both_a.outbox and not both_b.received
     assert len(a.queries) + len(b.queries) < 0.7 * (len(both_a.queries) + len(both_b.queries))
     assert len(_pairs(a, "b")) >= len(_pairs(both_a, "b"))
+
+
+def test_a_submap_that_comes_late_is_verified_by_the_robot_it_reaches():
+    """B's submaps reach A three keyframes late: A has made newer keyframes meanwhile, so those pairs are
+    A's, verified when the submap arrives; still each pair once, and both robots weigh the same loops."""
+    a, b, _, _ = _team(VerifyRule.NEWER, delay=3)
+    late = [q for q in a.queries if q.robot == "b"]  # B's submaps against A's keyframes made since
+    assert late and all(q.db == "a" and q.db_lo > q.kf for q in late)
+    tried_a = {(c.own_kf, c.peer_kf) for c in a.candidates}
+    tried_b = {(c.peer_kf, c.own_kf) for c in b.candidates}
+    assert not tried_a & tried_b and _handed(a, "b") == _handed(b, "a")
+    assert any(c.own_kf > c.peer_kf for c in a.candidates if c.in_pcm)
 
 
 def test_a_loop_from_a_peer_is_refused_for_a_keyframe_we_lack_a_pair_we_verify_or_a_repeat():

@@ -44,15 +44,21 @@ def test_a_loop_waits_for_its_submap_and_is_refused_if_the_pair_turns_out_to_be_
 
 def test_what_waits_and_what_one_peer_keyframe_takes_are_bounded():
     det = _robot_a()
-    for i in range(MAX_PENDING):
+    for i in range(MAX_PENDING + 5):  # submaps that never come: the oldest waiting loops give way
         assert det.unfit_shared("b", 0, 1000 + i) is None
         det.add_shared("b", 0, 1000 + i, np.zeros(3), 0.8)
-    assert det.unfit_shared("b", 0, 5000)[0] == "LoopsPending"
+    assert det.unfit_shared("b", 0, 1000 + MAX_PENDING)[0] == "RepeatedLoop"  # it waits already
+    waiting = det.shared.pending["b"]
+    assert len(waiting) == MAX_PENDING and det.refused == {"Expired": 5} and (0, 1005) in waiting
+    det.add_shared("b", 1, 7, np.zeros(3), 0.8)  # a loop that comes just before its submap still gets in
+    _from_b(det, 7, 1)
+    assert [(s.own_kf, s.peer_kf) for s in det.received] == [(1, 7)]
+    assert det.refused == {"Expired": 6} and (0, 1005) not in waiting and len(waiting) == MAX_PENDING - 1
     _from_b(det, 0, 0)
     for own in range(MAX_PER_PEER_KEYFRAME):
         assert det.unfit_shared("b", own, 0) is None
         det.add_shared("b", own, 0, to_xyyaw(se2_to_T(4.0 * own, 0.0, 0.0)), 0.8)  # T_b0_a(own)
     assert det.unfit_shared("b", MAX_PER_PEER_KEYFRAME, 0)[0] == "LoopLimit"
-    assert len(det.received) == MAX_PER_PEER_KEYFRAME
-    for s in det.received:  # T_a(own)_b0: b's keyframe 0 lies 4 m * own behind a's keyframe
+    assert len(det.received) == MAX_PER_PEER_KEYFRAME + 1
+    for s in det.received[1:]:  # T_a(own)_b0: b's keyframe 0 lies 4 m * own behind a's keyframe
         assert np.allclose(s.xyyaw, [-4.0 * s.own_kf, 0.0, 0.0])

@@ -140,3 +140,6 @@ def test_a_result_written_before_loops_were_shared_still_reads(team, tmp_path):
     old = read_robot(d).loops
     assert old.received == [] and old.queries
     assert all(q.db == "r0" and q.db_lo == 0 for q in old.queries)
+    new = team.robots[0].result().loops.queries
+    assert [(q.robot, q.kf, q.top, q.score, q.db_hi) for q in old.queries] == [
+        (q.robot, q.kf, q.top, q.score, q.db_hi) for q in new]  # the fields went where they belong

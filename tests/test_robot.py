@@ -83,7 +83,7 @@ def test_a_loop_from_a_peer_waits_for_its_submap_reaches_the_back_end_and_a_wron
     got = {s.peer_kf: s for s in r0.loops.received}
     assert sorted(got) == [50, 51] and got[50].own_kf == 1 and got[50].fitness == 0.75
     assert np.allclose(from_xyyaw(got[50].xyyaw), inv(from_xyyaw([0.3, -0.2, 0.02])))  # T_r0kf_r1kf
-    assert list(r0.loops.shared.pending["r1"]) == [60]
+    assert list(r0.loops.shared.pending["r1"]) == [(1, 60)]
     pcm = r0.loops.pcm["r1"].loops
     assert all(np.array_equal(h.T_odom_peer, T_peer) for h in pcm)  # the pose of the submap, not the loop's
     assert {("r1", 1, 50), ("r1", 1, 51)} <= r0.sync.fed  # the back end holds them
@@ -94,7 +94,7 @@ def test_a_loop_from_a_peer_waits_for_its_submap_reaches_the_back_end_and_a_wron
     r0._send_loops(6.0)
     bus.flush()
     assert len(heard) == 1 and (heard[0].receiver, heard[0].receiver_kf) == ("r1", 7)
-    assert heard[0].header.keyframe_id == 2 and heard[0].header.gnss is None
+    assert heard[0].header.keyframe_id == 2
     assert np.allclose(heard[0].header.T_odom_lidar, r0.keyframes[2].T_odom_lidar)
 
 

@@ -76,3 +76,18 @@ def test_two_variants_of_one_keyframe_are_both_taken():
     inbox.on_payload("r1", _submap(kf=3), 1.0)
     inbox.on_payload("r1", _submap(kf=3), 1.1)  # the same variant again: a repeat
     assert kinds == ["Submap2D", "Submap25D"] and inbox.rejected == {"RepeatedKeyframe": 1}
+
+
+def test_a_check_that_fails_is_counted_like_a_handler_that_fails():
+    """The robot's check of a message (for a loop: the loop detector's) runs inside the same guard as its
+    handler: an error there is counted and the inbox goes on."""
+    def check(msg):
+        if msg.header.keyframe_id == 4:
+            raise KeyError(4)
+
+    journal, handed = Recorder(), []
+    inbox = PeerInbox("r0", [Variant.D25], InProcessBus(),
+                      lambda s, m, t: handed.append(m.header.keyframe_id), journal, check=check)
+    for kf in (3, 4, 5):
+        inbox.on_payload("r1", _submap(kf=kf), 1.0)
+    assert handed == [3, 5] and inbox.rejected == {"HandlerError": 1} and len(journal.messages) == 2

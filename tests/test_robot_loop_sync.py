@@ -86,7 +86,9 @@ def test_the_null_loop_detector_accepts_nothing():
     det.add_own(0, None, np.eye(4), None, t=0.0)
     det.add_peer("r1", 0, None, np.eye(4), t=0.0)
     assert det.pcm == {} and det.accepted("r1") == [] and det.take_outbox() == []
-    assert det.unfit_shared("r1", 0, 0, 0.0)[0] == "LoopsOff"
+    assert det.unfit_shared("r1", 0, 0)[0] == "LoopsOff" and det.refused == {}
+    det.add_shared("r1", 0, 0, np.zeros(3), 0.9)
+    assert det.accepted("r1") == []
 
 
 def test_own_loops_go_to_the_back_end_as_own_loops_once_both_keyframes_are_in_it():

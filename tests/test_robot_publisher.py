@@ -40,3 +40,28 @@ def test_a_resumed_robot_sends_its_last_submaps_again(tiny_sim_static):
     assert robot.publisher.resend_recent() == RESEND_AFTER_RESUME
     bus.flush()
     assert seen == [k.id for k in robot.keyframes[-RESEND_AFTER_RESUME:]]
+
+
+def test_a_resumed_robot_sends_its_last_loops_again():
+    """A loop sent just before a stop, lost in flight, would be lost for good: the peer does not verify the
+    pair itself (loops.verify: newer). The last loops go out again with the submaps; the peer drops a
+    repeat (tests/test_robot.py)."""
+    from dslam.comm.inprocess import InProcessBus
+    from dslam.comm.messages import TOPIC, LoopClosure, MsgKind
+    from dslam.config.schema import CommConfig
+    from dslam.robot.publisher import RESEND_AFTER_RESUME, Publisher
+
+    bus, heard = InProcessBus(), []
+    bus.subscribe("r1", TOPIC[MsgKind.LOOP], lambda s, p, t: heard.append(decode(p).receiver_kf))
+    pub = Publisher("r0", CommConfig(), bus)
+    pub.muted = True  # as while its checkpoint is replayed: the loops are found again, not sent
+    n = RESEND_AFTER_RESUME * 4 + 3
+    for k in range(n):
+        loop = LoopClosure(Header("r0", k, float(k), np.eye(4)), "r1", k, np.zeros(3), 0.8)
+        pub.publish_loop(loop, float(k))
+    bus.flush()
+    assert heard == []
+    pub.muted = False
+    assert pub.resend_recent() == RESEND_AFTER_RESUME * 4
+    bus.flush()
+    assert heard == list(range(n - RESEND_AFTER_RESUME * 4, n))

@@ -185,12 +185,12 @@ class LoopDetector:
         self._peer_stamps[peer].append(t)
         self.peer_stamps[peer][kf] = t
         self.peer_grids[peer][kf], self.peer_poses[peer][kf] = grid, T_odom_peer
+        self.shared.on_submap(peer, kf)  # the peer's loops that waited for this submap
         allowed = self.verifies(self._db_stamps, peer, t)
         found = self._query(peer, kf, self.own_db, self.name, desc, allowed)
         if found is not None:
             m, xyyaw = found
             self._candidate(m.key, peer, kf, m.score, xyyaw)
-        self.shared.on_submap(peer, kf)
 
     def add_shared(self, peer: str, own_kf: int, peer_kf: int, xyyaw_peer_own: np.ndarray,
                    fitness: float) -> None:

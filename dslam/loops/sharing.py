@@ -7,12 +7,13 @@ those the loop message brings. We do not run ICP on it again: the two directions
 (each grid covers the road behind its robot), and on the demo our ICP from the pose sent refused 22 of
 35 true loops. A peer's loops are bounded by its submaps: at most ``MAX_PER_PEER_KEYFRAME`` a peer
 keyframe (an honest peer sends one for each of its queries that found the keyframe, rarely two), and at
-most ``MAX_PENDING`` parked a peer.
+most ``MAX_PENDING`` parked a peer: a new one pushes out the oldest (``Expired``), so loops whose submap
+never comes (lost for good, or dropped by the inbox) do not block those that come later.
 """
 
 from __future__ import annotations
 
-from collections import Counter, defaultdict
+from collections import Counter, OrderedDict, defaultdict
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,21 +40,21 @@ class SharedLoopIntake:
 
     def __init__(self, det):
         self.det = det
-        self.pending: dict[str, dict[int, list[_Offer]]] = defaultdict(dict)  # peer -> its keyframe -> offers
+        # per peer, the loops waiting for its submap, oldest first, by (own keyframe, peer keyframe)
+        self.pending: dict[str, OrderedDict[tuple[int, int], _Offer]] = defaultdict(OrderedDict)
         self.per_peer_kf: Counter[tuple[str, int]] = Counter()
         self.refused: Counter[str] = Counter()  # loops taken by the inbox and refused later, by reason
 
     def unfit(self, peer: str, own_kf: int, peer_kf: int) -> tuple[str, str] | None:
         """Why a loop from ``peer`` between our ``own_kf`` and its ``peer_kf`` cannot be taken, as (reason,
-        what), or None. One whose peer submap is not here yet is fit if there is room to park it."""
+        what), or None. One whose peer submap is not here yet is fit unless it already waits."""
         det = self.det
         if own_kf not in det.own_poses:
             return "UnknownKeyframe", f"a loop to keyframe {own_kf}, which is not ours"
         if peer_kf not in det.peer_grids.get(peer, {}):
-            parked = sum(len(v) for v in self.pending[peer].values())
-            return None if parked < MAX_PENDING else (
-                "LoopsPending", f"a loop to {peer}'s keyframe {peer_kf}, whose submap is not here, "
-                                f"beyond {MAX_PENDING} such")
+            if (own_kf, peer_kf) in self.pending[peer]:
+                return "RepeatedLoop", f"the loop between our keyframe {own_kf} and its {peer_kf} again"
+            return None
         return self._unfit_held(peer, own_kf, peer_kf)
 
     def _unfit_held(self, peer: str, own_kf: int, peer_kf: int) -> tuple[str, str] | None:
@@ -71,13 +72,19 @@ class SharedLoopIntake:
         y in m, yaw in rad) in the peer's keyframe ``peer_kf``, the peer's ICP ``fitness``."""
         offer = _Offer(own_kf, peer_kf, to_xyyaw(inv(from_xyyaw(xyyaw_peer_own))), float(fitness))
         if peer_kf not in self.det.peer_grids.get(peer, {}):
-            self.pending[peer].setdefault(peer_kf, []).append(offer)
+            waiting = self.pending[peer]
+            waiting[(own_kf, peer_kf)] = offer
+            while len(waiting) > MAX_PENDING:
+                waiting.popitem(last=False)
+                self.refused["Expired"] += 1
             return
         self._enter(peer, offer)
 
     def on_submap(self, peer: str, peer_kf: int) -> None:
         """The peer's submap of ``peer_kf`` arrived: the loops parked for it are checked now."""
-        for offer in self.pending[peer].pop(peer_kf, []):
+        waiting = self.pending[peer]
+        for key in [k for k in waiting if k[1] == peer_kf]:
+            offer = waiting.pop(key)
             if (why := self._unfit_held(peer, offer.own_kf, peer_kf)) is not None:
                 self.refused[why[0]] += 1
                 continue

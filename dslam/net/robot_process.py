@@ -100,7 +100,7 @@ def run_robot(cfg: DslamConfig, name: str, out: str | Path, progress: Progress =
         net = cfg.comm.net
         time.sleep(0.5)  # let the sessions connect before the first submap
         if first:  # resumed: what peers may have missed just before the stop goes out again
-            log.info("%s: sent the last %d submaps again", name, robot.publisher.resend_recent())
+            log.info("%s: sent the last %d submaps and loops again", name, robot.publisher.resend_recent())
         wall0, cpu0 = time.monotonic() - (
             float(view.times[first]) / net.speed if first < len(view) else 0.0
         ), time.process_time()

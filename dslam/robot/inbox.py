@@ -71,10 +71,10 @@ class PeerInbox:
             self._drop("RateLimited", f"{sender}'s keyframe {msg.header.keyframe_id}: over "
                                       f"{self.max_per_s:g} messages a second")
             return
-        if (unfit := self.check(msg)) is not None:
-            self._drop(unfit[0], f"{sender}'s keyframe {msg.header.keyframe_id}: {unfit[1]}")
-            return
         try:
+            if (unfit := self.check(msg)) is not None:
+                self._drop(unfit[0], f"{sender}'s keyframe {msg.header.keyframe_id}: {unfit[1]}")
+                return
             self.handler(sender, msg, t)
         except Exception as e:  # noqa: BLE001 (a peer's message must never stop the robot)
             self.rejected["HandlerError"] += 1

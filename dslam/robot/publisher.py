@@ -56,6 +56,7 @@ class Publisher:
         # its checkpoint sends them again, for the peers that missed them just before it stopped (a
         # resumed robot is a new incarnation with nothing to resend on request); peers drop repeats
         self.recent: deque[tuple[str, bytes, float]] = deque(maxlen=RESEND_AFTER_RESUME * len(self.send))
+        self.recent_loops: deque[tuple[str, bytes, float]] = deque(maxlen=RESEND_AFTER_RESUME * 4)
 
     def header(self, kf: Keyframe, T_odom_lidar: np.ndarray, frame: SharedFrame | None = None,
                settled: Settled | None = None) -> Header:
@@ -74,14 +75,16 @@ class Publisher:
                     self.bus.publish(self.name, TOPIC[v.kind], data, t)
 
     def publish_loop(self, msg: LoopClosure, t: float) -> None:
-        """A loop verified for ``msg.receiver``, on the loop topic (the others ignore it). A resumed robot
-        finds it again, muted, and does not resend it: the peer keeps the one it took."""
+        """A loop verified for ``msg.receiver``, on the loop topic (the others ignore it). The last ones are
+        kept, muted too, and sent again after a resume with the submaps (a peer drops a repeat)."""
         data = encode(msg)
+        self.recent_loops.append((TOPIC[msg.kind], data, t))
         if not self.muted:
             self.bus.publish(self.name, TOPIC[msg.kind], data, t)
 
     def resend_recent(self) -> int:
-        """Send the last keyframes' submaps again (after a resume); how many messages went out."""
-        for topic, data, t in self.recent:
+        """Send the last keyframes' submaps and the last loops again (after a resume); how many messages
+        went out."""
+        for topic, data, t in [*self.recent, *self.recent_loops]:
             self.bus.publish(self.name, topic, data, t)
-        return len(self.recent)
+        return len(self.recent) + len(self.recent_loops)
