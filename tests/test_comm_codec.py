@@ -271,3 +271,23 @@ def test_a_loop_off_its_range_or_with_bytes_beyond_its_fields_is_refused():
     bad[yaw_at:yaw_at + 8] = struct.pack("<d", 4.0)
     with pytest.raises(MalformedMessage, match="yaw 4 rad"):
         decode(_resign(bytes(bad)))
+
+
+_VALID_LOOP = encode(_loop())
+
+
+@settings(max_examples=300, deadline=None)
+@given(pos=st.integers(0, len(_VALID_LOOP) - 5), value=st.integers(0, 255), resign=st.booleans())
+def test_fuzz_mutations_of_a_loop_never_crash_and_what_decodes_is_in_range(pos, value, resign):
+    from dslam.comm.messages import LoopClosure
+
+    data = bytearray(_VALID_LOOP)
+    data[pos] = value
+    data = _resign(bytes(data)) if resign else bytes(data)
+    try:
+        msg = decode(data)
+    except DecodeError:
+        return
+    if isinstance(msg, LoopClosure):
+        assert np.all(np.isfinite(msg.xyyaw)) and np.abs(msg.xyyaw[:2]).max() <= codec.MAX_LOOP_OFFSET_M
+        assert abs(msg.xyyaw[2]) <= np.pi + 1e-9 and 0 <= msg.fitness <= 1 and msg.receiver
