@@ -142,12 +142,17 @@ def test_fuzz_random_bytes_only_raise_decode_errors(data):
 _VALID = encode(Submap25D(_header(), 1.0, *_grid(16)))
 
 
+def _mutated(valid: bytes, pos: int, value: int, resign: bool) -> bytes:
+    """``valid`` with byte ``pos`` set to ``value``, its checksum made right again if ``resign``."""
+    data = bytearray(valid)
+    data[pos] = value
+    return _resign(bytes(data)) if resign else bytes(data)
+
+
 @settings(max_examples=300, deadline=None)
 @given(pos=st.integers(0, len(_VALID) - 5), value=st.integers(0, 255), resign=st.booleans())
 def test_fuzz_mutations_never_crash(pos, value, resign):
-    data = bytearray(_VALID)
-    data[pos] = value
-    data = _resign(bytes(data)) if resign else bytes(data)
+    data = _mutated(_VALID, pos, value, resign)
     try:
         decode(data)  # a mutation may still decode (e.g. a changed height); it must not raise anything else
     except DecodeError:
@@ -281,11 +286,8 @@ _VALID_LOOP = encode(_loop())
 def test_fuzz_mutations_of_a_loop_never_crash_and_what_decodes_is_in_range(pos, value, resign):
     from dslam.comm.messages import LoopClosure
 
-    data = bytearray(_VALID_LOOP)
-    data[pos] = value
-    data = _resign(bytes(data)) if resign else bytes(data)
     try:
-        msg = decode(data)
+        msg = decode(_mutated(_VALID_LOOP, pos, value, resign))
     except DecodeError:
         return
     if isinstance(msg, LoopClosure):

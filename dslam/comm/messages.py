@@ -116,7 +116,6 @@ class LoopClosure:
 
 
 Message = Submap25D | Submap2D | Cloud3D | LoopClosure
-Submap = Submap25D | Submap2D | Cloud3D
 
 OCC_FREE, OCC_OCCUPIED, OCC_UNKNOWN = 0, 100, -1
 

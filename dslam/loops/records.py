@@ -44,9 +44,10 @@ class Query:
 
 @dataclass
 class SharedLoop:
-    """A loop this robot verified for ``peer`` (the peer's keyframe ``peer_kf`` joins our ``own_kf``):
-    ``xyyaw`` is T_own_peer (m, m, rad), ``fitness`` ICP's inlier share. The robot sends it as a
-    :class:`dslam.comm.messages.LoopClosure`."""
+    """A loop between our keyframe ``own_kf`` and ``peer``'s keyframe ``peer_kf``, verified by one of the
+    two robots: ``xyyaw`` is T_own_peer (m, m, rad), ``fitness`` the verifier's ICP inlier share. In the
+    detector's outbox, one we verified, which the robot sends as a
+    :class:`dslam.comm.messages.LoopClosure`; in ``received``, one the peer verified and we took."""
 
     peer: str
     own_kf: int
