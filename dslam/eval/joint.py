@@ -3,6 +3,10 @@ truth after one common SE(3) alignment: ``ate_joint_rmse_m`` shows whether the r
 
 The same is computed for odometry alone placed with the back end's final frame transform, so the
 sliding window's own contribution is visible next to it.
+
+One alignment serves all robots, so a change that places one robot better can move another's figure
+either way: the alignment shifts towards the one that fits. ``team`` is the RMSE over every pose of every
+robot under that alignment, the figure the alignment minimises, and so the one that compares runs.
 """
 
 from __future__ import annotations
@@ -12,10 +16,6 @@ import numpy as np
 from dslam.core.geometry import inv
 from dslam.eval.metrics import align_se3
 from dslam.results.records import Run
-
-
-def _rmse(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(np.sum((a[:, :3, 3] - b[:, :3, 3]) ** 2, axis=1))))
 
 
 def shared_frame_tracks(run: Run) -> tuple[dict, dict, dict]:
@@ -37,20 +37,34 @@ def shared_frame_tracks(run: Run) -> tuple[dict, dict, dict]:
     return est, odo, gt
 
 
-def joint_rmse(tracks: dict[str, np.ndarray], gt: dict[str, np.ndarray]) -> dict[str, float]:
-    """Per robot ATE RMSE (m) after one common SE(3) alignment of all ``tracks`` (shared frame) to ``gt``."""
+def _squared_errors(tracks: dict[str, np.ndarray], gt: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Per robot, the squared position error (m^2) of each pose after one common SE(3) alignment of all
+    ``tracks`` (shared frame) to ``gt``."""
     names = sorted(tracks)
     A = align_se3(np.concatenate([tracks[n] for n in names]), np.concatenate([gt[n] for n in names]))
-    return {n: _rmse(A[None] @ tracks[n], gt[n]) for n in names}
+    return {n: np.sum(((A[None] @ tracks[n])[:, :3, 3] - gt[n][:, :3, 3]) ** 2, axis=1) for n in names}
+
+
+def joint_rmse(tracks: dict[str, np.ndarray], gt: dict[str, np.ndarray]) -> dict[str, float]:
+    """Per robot ATE RMSE (m) after one common SE(3) alignment of all ``tracks`` (shared frame) to ``gt``."""
+    return {n: float(np.sqrt(np.mean(e))) for n, e in _squared_errors(tracks, gt).items()}
+
+
+def team_rmse(tracks: dict[str, np.ndarray], gt: dict[str, np.ndarray]) -> float:
+    """ATE RMSE (m) over all poses of all ``tracks`` after the one common alignment of :func:`joint_rmse`."""
+    return float(np.sqrt(np.mean(np.concatenate(list(_squared_errors(tracks, gt).values())))))
 
 
 def joint_ate(run: Run) -> dict:
     """``summary.json`` -> ``joint``: the robots in the shared frame, and the joint ATE of those with
-    ground truth (``backend``, and ``odometry`` placed with the same frame transforms)."""
+    ground truth (``backend``, and ``odometry`` placed with the same frame transforms), per robot and over
+    the whole team (``team``)."""
     est, odo, gt = shared_frame_tracks(run)
     out = {"reference": run.reference, "robots_in_shared_frame": sorted(est)}
     if not gt:
         return out
+    out["team"] = {}
     for label, tracks in (("backend", est), ("odometry", odo)):
         out[label] = joint_rmse({n: tracks[n] for n in gt}, gt)
+        out["team"][label] = team_rmse({n: tracks[n] for n in gt}, gt)
     return out

@@ -47,6 +47,10 @@ def robots_table(summary: dict) -> str:
             f"{fmt(r.get('rpe_trans_percent'))} | {fmt(r.get('rpe_rot_deg_per_100m'))} | "
             f"{fmt(t.get('wall_s'), 1)} | {fmt(st.get('odometry'), 1)} | {fmt(st.get('scans'), 1)} |"
         )
+    team = summary.get("joint", {}).get("team")
+    if team:  # one alignment for all: the figure that compares runs (dslam.eval.joint)
+        rows.append(f"| all, one alignment | | | | {fmt(team.get('backend'))} | {fmt(team.get('odometry'))} "
+                    "| | | | | |")
     return "\n".join(rows)
 
 
