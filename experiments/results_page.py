@@ -298,8 +298,14 @@ verified candidate.
   of both: 35 between robots each, the same 35 on both, 70 in all and 14 own, none false (56 + 14 before),
   recall@1 0.795 (each pair's query now runs once: 44 queries with a revisit against 88), PCM with 30 %
   outliers 0 of 20 accepted; own-frame ATE 1.119 / 1.890 m (1.113 / 1.888 m before); joint ATE 3.53 /
-  2.78 m (3.11 / 3.03 m before; over both robots' frames together 3.09 against 3.06 m: the frame
-  transform moved, odometry placed with it went 3.50 / 3.70 -> 3.79 / 3.48 m); the map's dynamic and
+  2.78 m (3.11 / 3.03 m before; over both robots' frames together, `joint.team`, 3.09 against 3.06 m:
+  the frame transform moved, odometry placed with it went 3.50 / 3.70 -> 3.79 / 3.48 m, 3.60 against
+  3.63 m over both). One alignment serves both robots, so placing r1 better (3.03 -> 2.78 m) moved r0's
+  figure the other way. The run's loops resampled ([joint_spread.md](results/joint_spread.md), on the two
+  runs' folders: `verify_both` the 89915f1 run, `verify_newer` 6c75686's; 40 draws, a fifth of each
+  robot's loops left out, replayed) give the team 3.03-3.09 m (p10-p90, median 3.06)
+  with each pair verified by both robots and 3.06-3.10 m (median 3.07) with each verified once: the
+  two overlap, while r0's figure moves from 3.03-3.18 to 3.41-3.58 m with the loops the robots share; the map's dynamic and
   static figures to 1e-4, its distance to the truth in the shared frame, which follows the frame
   transform, 1.41 -> 2.59 m (r0's own points, median) and 1.66 -> 1.90 m (r1's). The loops themselves
   are as good: median error of the accepted loops 0.073 / 0.063 m for a robot's own and 0.060 / 0.063 m

@@ -180,6 +180,23 @@ def test_backend_timing_on_a_tiny_input(tmp_path):
     assert "| run_backend_timing | between robots |" in text or "| run_backend_timing | own path |" in text
     assert text.count("| run_backend_timing | window") == 4 and "odometry alone" in text
     _loop_oracle_on(res / "run_backend_timing", again)
+    _joint_spread_on(res / "run_backend_timing", again)
+
+
+def _joint_spread_on(folder: Path, out: Path) -> None:
+    """With nothing dropped every draw is the run's own result; dropping loops moves it."""
+    import joint_spread
+
+    joint = json.loads((folder / "summary.json").read_text())["joint"]
+    joint_spread.main(["--run", str(folder), "--draws", "2", "--drop", "0", "--out", str(out)])
+    rows = [r.split(" | ") for r in (out / "joint_spread.md").read_text().splitlines() if r.startswith("| ")]
+    got = {r[1]: [float(v.strip(" |")) for v in r[2:]] for r in rows[1:]}
+    assert sorted(got) == sorted([*joint["backend"], "team"])
+    for name, v in got.items():
+        want = joint["team"]["backend"] if name == "team" else joint["backend"][name]
+        assert v == pytest.approx([want] * 4, abs=1e-3)
+    with pytest.raises(SystemExit, match="--drop must be in"):
+        joint_spread.main(["--run", str(folder), "--drop", "1.5", "--out", str(out)])
 
 
 def _loop_oracle_on(folder: Path, out: Path) -> None:
