@@ -10,8 +10,12 @@ one more run per effect switched off says what each contributes (``--no-effects`
 calibration (``Tr``) is in the ground-truth folder; the others use it too: 04-10 were recorded on 08's day
 (the same Tr), 00-03 on other days, whose Tr differ by well under a degree.
 
+Beside each simulated drift, the same with each segment's error cut to x and y (``horizontal``,
+:func:`dslam.eval.metrics.horizontal_relative_error`): what of the drift is not height.
+
 Writes ``realism.md``, ``realism.json`` (``[{"sequence", "sim_trans_err_percent",
-"published_trans_err_percent"}]``) and ``realism_scan.png`` (a simulated scan of 08 seen from above).
+"published_trans_err_percent", "sim_horizontal_err_percent"}]``) and ``realism_scan.png`` (a simulated
+scan of 08 seen from above).
 """
 
 from __future__ import annotations
@@ -24,6 +28,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from common import ROOT, Condition, command_line, executor, fmt, parser, publish, run_conditions  # noqa: E402
 
+from dslam.eval.metrics import horizontal_relative_error  # noqa: E402
+from dslam.results import read_run  # noqa: E402
 from dslam.sim.params import WorldParams  # noqa: E402
 from dslam.sim.realism import KITTI_WORLD  # noqa: E402
 
@@ -81,40 +87,59 @@ def conditions(config: Path, gt: Path, sequences: list[str], effects_on: str | N
     return out
 
 
-def rows(summaries: dict, sequences: list[str]) -> list[dict]:
+def horizontal(run: Path, summary: dict) -> float | None:
+    """The run's drift without its height part (%), over the segments its summary used."""
+    r0 = summary["robots"]["r0"]
+    if not (run / "robots" / "r0").exists() or not r0.get("rpe_segments_m"):
+        return None
+    result = read_run(run)
+    return horizontal_relative_error(result.robots["r0"].corrected, result.truth["r0"].gt_poses,
+                                     r0["rpe_segments_m"])
+
+
+def rows(summaries: dict, sequences: list[str], runs: Path) -> list[dict]:
     return [{"sequence": s,
              "sim_trans_err_percent": summaries[f"seq{s}"]["robots"]["r0"].get("rpe_trans_percent"),
-             "published_trans_err_percent": PUBLISHED.get(s)} for s in sequences if f"seq{s}" in summaries]
+             "published_trans_err_percent": PUBLISHED.get(s),
+             "sim_horizontal_err_percent": horizontal(runs / f"seq{s}", summaries[f"seq{s}"])}
+            for s in sequences if f"seq{s}" in summaries]
 
 
 def table(summaries: dict, sequences: list[str], runs: Path, command: str, effects_on: str = "08") -> str:
-    table_rows = rows(summaries, sequences)
+    table_rows = rows(summaries, sequences, runs)
     lines = [f"# Simulated scans against KISS-ICP's published drift\n\n`{command}`\n",
-             "| sequence | simulated [%] | published, real scans [%] | ratio | points a scan |",
-             "|---|---|---|---|---|"]
+             "| sequence | simulated [%] | published, real scans [%] | ratio | points a scan "
+             "| simulated, horizontal [%] |",
+             "|---|---|---|---|---|---|"]
     for r in table_rows:
         sim, pub = r["sim_trans_err_percent"], r["published_trans_err_percent"]
         ratio = sim / pub if sim is not None and pub else None
         lines.append(f"| {r['sequence']} | {fmt(sim)} | {fmt(pub)} | {fmt(ratio)} | "
-                     f"{fmt(points_per_scan(runs / ('seq' + r['sequence'])), 0)} |")
+                     f"{fmt(points_per_scan(runs / ('seq' + r['sequence'])), 0)} | "
+                     f"{fmt(r['sim_horizontal_err_percent'])} |")
     sims = [r["sim_trans_err_percent"] for r in table_rows if r["sim_trans_err_percent"] is not None]
     pubs = [r["published_trans_err_percent"] for r in table_rows if r["sim_trans_err_percent"] is not None]
     if sims:
         mean_s, mean_p = sum(sims) / len(sims), sum(pubs) / len(pubs)
         within = sum(0.5 <= s / p <= 2.0 for s, p in zip(sims, pubs))
-        lines.append(f"| mean | {fmt(mean_s)} | {fmt(mean_p)} | {fmt(mean_s / mean_p)} | |")
+        flat = [r["sim_horizontal_err_percent"] for r in table_rows if r["sim_trans_err_percent"] is not None]
+        mean_h = sum(flat) / len(flat) if None not in flat else None
+        lines.append(f"| mean | {fmt(mean_s)} | {fmt(mean_p)} | {fmt(mean_s / mean_p)} | | {fmt(mean_h)} |")
         lines.append(f"\nGoal: the mean within 30 % of {mean_p:.2f} % (here {mean_s / mean_p - 1:+.0%}); "
                      f"every sequence within a factor of 2 ({within} of {len(sims)}); 08 at least 0.5 %.")
     effects = {n: effect_key(effects_on, n) for n in EFFECTS}
     if any(k in summaries for k in effects.values()) and f"seq{effects_on}" in summaries:
         full = summaries[f"seq{effects_on}"]["robots"]["r0"].get("rpe_trans_percent")
+        key = f"seq{effects_on}"
         lines += [f"\nOn {effects_on}, one effect switched off at a time:\n",
-                  "| switched off | drift [%] | change |", "|---|---|---|",
-                  f"| nothing (realism: kitti) | {fmt(full)} | |"]
+                  "| switched off | drift [%] | change | horizontal [%] |", "|---|---|---|---|",
+                  f"| nothing (realism: kitti) | {fmt(full)} | | "
+                  f"{fmt(horizontal(runs / key, summaries[key]))} |"]
         for name, key in effects.items():
             if key in summaries:
                 v = summaries[key]["robots"]["r0"].get("rpe_trans_percent")
-                lines.append(f"| {name} | {fmt(v)} | {fmt(None if v is None else v - full)} |")
+                lines.append(f"| {name} | {fmt(v)} | {fmt(None if v is None else v - full)} | "
+                             f"{fmt(horizontal(runs / key, summaries[key]))} |")
     return "\n".join(lines) + "\n\n![](realism_scan.png)\n"
 
 
@@ -162,7 +187,7 @@ def main(argv=None) -> None:
     conds = conditions(a.config, a.gt, sequences, effects_on, a.overrides, a.frames, names)
     summaries = run_conditions(conds, a.runs, executor(a), a.cached_only)
     publish(a.out, "realism", table(summaries, sequences, a.runs, command_line(), effects_on or "08"))
-    (a.out / "realism.json").write_text(json.dumps(rows(summaries, sequences), indent=1))
+    (a.out / "realism.json").write_text(json.dumps(rows(summaries, sequences, a.runs), indent=1))
     seq = "08" if "08" in sequences else sequences[0]
     scan_figure(a.config, FRONT_END + sequence_overrides(a.gt, seq, a.frames) + a.overrides,
                 a.out / "realism_scan.png")

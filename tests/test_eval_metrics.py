@@ -53,3 +53,28 @@ def test_rpe_with_no_pair_of_a_segment_s_length_is_nan_not_an_error():
     gt = straight_trajectory(60, 0.05)  # 3 m of path: no pair 3.2 m apart
     t, r = relative_errors(gt, gt, [3.2])
     assert np.isnan(t) and np.isnan(r)
+
+
+def _climbing(gt: np.ndarray, per_step_m: float) -> np.ndarray:
+    """``gt`` with every step's translation raised by ``per_step_m`` (a height drift, in the pose frame)."""
+    est = [gt[0]]
+    for a, b in zip(gt[:-1], gt[1:]):
+        step = np.linalg.inv(a) @ b
+        step[2, 3] += per_step_m
+        est.append(est[-1] @ step)
+    return np.array(est)
+
+
+def test_the_horizontal_drift_leaves_out_height_only():
+    from dslam.eval.metrics import horizontal_relative_error, relative_errors
+
+    gt = loop_trajectory(400, radius=40.0, laps=2.0)  # about 500 m
+    lengths = [100.0, 200.0]
+    climbing = _climbing(gt, 0.01)
+    full, _ = relative_errors(climbing, gt, lengths)
+    assert full == pytest.approx(0.01 / (2 * np.pi * 80 / 400) * 100, rel=0.05)  # 1 cm a 1.26 m step
+    assert horizontal_relative_error(climbing, gt, lengths) == pytest.approx(0.0, abs=1e-9)
+    stretched = gt.copy()
+    stretched[:, :3, 3] *= 1.01  # a scale error, all of it horizontal
+    assert horizontal_relative_error(stretched, gt, lengths) == pytest.approx(
+        relative_errors(stretched, gt, lengths)[0], rel=1e-6)

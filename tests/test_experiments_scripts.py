@@ -267,6 +267,8 @@ def test_realism_on_a_tiny_input(tmp_path):
     assert rows[0]["sequence"] == "08" and rows[0]["published_trans_err_percent"] == 0.82
     sim = json.loads((runs / "seq08" / "summary.json").read_text())["robots"]["r0"]
     assert f"| 08 | {sim['rpe_trans_percent']:.2f} | 0.82 |" in text  # read from the run, never typed in
+    flat = rows[0]["sim_horizontal_err_percent"]  # the same segments' errors without their height
+    assert 0 < flat <= rows[0]["sim_trans_err_percent"] + 1e-9 and f" | {flat:.2f} |" in text
     assert "| canopy penetration |" in text and "| rolling sweep |" in text  # the effects, one at a time
     resolved = json.loads((runs / "seq08" / "resolved.json").read_text())["dataset"]["sim"]
     calibration = resolved["sensor"]["effects"]["calibration"]

@@ -89,6 +89,21 @@ def relative_errors(est: np.ndarray, gt: np.ndarray, lengths: list[float]) -> tu
     return float(np.mean(np.concatenate(t_err)) * 100.0), float(np.mean(np.concatenate(r_err)) * 100.0)
 
 
+def horizontal_relative_error(est: np.ndarray, gt: np.ndarray, lengths: list[float]) -> float:
+    """The translation part of :func:`relative_errors` (%) with each segment's error vector cut to its
+    x and y in the segment's starting frame: the drift without its height part. The same segments as
+    evo's RPE there (its pairs by path length, 5 % tolerance, every start frame)."""
+    errs = []
+    for L in lengths:
+        pairs = filters.filter_pairs_by_path(list(gt), L, 0.05 * L, all_pairs=True)
+        if not pairs:
+            continue
+        i, j = np.array(pairs).T
+        E = np.linalg.inv(np.linalg.inv(gt[i]) @ gt[j]) @ (np.linalg.inv(est[i]) @ est[j])
+        errs.append(np.linalg.norm(E[:, :2, 3], axis=1) / L)
+    return float(np.mean(np.concatenate(errs)) * 100.0) if errs else float("nan")
+
+
 def evaluate_trajectory(
     est: np.ndarray, gt: np.ndarray, segments_m: list[float] | None = None
 ) -> TrajectoryMetrics:
