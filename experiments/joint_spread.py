@@ -1,6 +1,8 @@
-"""How far a finished run's joint ATE moves when its loops change: each draw drops a share of every
-robot's inter-robot loops at random and replays the rest of its back-end inputs into the run's back end
-(the config it ran with), then scores the shared frame as ``summary.json``'s ``joint`` does.
+"""How far a finished run's joint ATE moves when its loops change: each draw drops a share (rounded down)
+of every robot's inter-robot loops that PCM kept to the end at random and replays the rest of its
+back-end inputs into the run's back end (the config it ran with), then scores the shared frame as
+``summary.json``'s ``joint`` does. A draw that leaves a robot out of the shared frame is not counted (the
+table says how many).
 
     python experiments/joint_spread.py --run DIR [--run DIR2 ...] [--draws 40] [--drop 0.2]
 
@@ -22,7 +24,7 @@ import numpy as np  # noqa: E402
 from backend_timing import replayed  # noqa: E402
 from common import RESULTS, command_line, publish  # noqa: E402
 
-from dslam.backend.events import LoopAdded  # noqa: E402
+from dslam.backend.events import LoopAdded, LoopRemoved  # noqa: E402
 from dslam.backend.factory import make_backend  # noqa: E402
 from dslam.config import load_config  # noqa: E402
 from dslam.eval.joint import joint_ate  # noqa: E402
@@ -32,23 +34,34 @@ from dslam.results.records import Run  # noqa: E402
 PERCENTILES = (10, 50, 90)
 
 
-def scored(run: Run, cfg, drop: float, rng: np.random.Generator | None) -> dict[str, float]:
-    """Joint ATE (m) per robot and ``team`` of ``run`` with ``drop`` of each robot's inter-robot loops left
-    out at random (none without ``rng``), the rest of its inputs replayed into a fresh back end."""
+def kept_loops(events: list) -> list[int]:
+    """Indices in ``events`` of the inter-robot loops never removed later (those PCM kept to the end)."""
+    removed = {e.loop_id for e in events if isinstance(e, LoopRemoved)}
+    return [i for i, e in enumerate(events)
+            if isinstance(e, LoopAdded) and (e.loop_id is None or e.loop_id not in removed)]
+
+
+def scored(run: Run, cfg, drop: float, rng: np.random.Generator | None) -> dict[str, float] | None:
+    """Joint ATE (m) per robot and ``team`` of ``run`` with ``drop`` of each robot's kept inter-robot loops
+    left out at random (none without ``rng``), the rest of its inputs replayed into a fresh back end; None
+    when a robot with ground truth then stays out of the shared frame."""
     robots = {}
     for name, r in run.robots.items():
         events = list(r.backend.events)
-        loops = [i for i, e in enumerate(events) if isinstance(e, LoopAdded)]
+        loops = kept_loops(events)
         left_out = set() if rng is None else set(rng.choice(loops, int(drop * len(loops)), replace=False))
         kept = [e for i, e in enumerate(events) if i not in left_out]
         with_kept = dataclasses.replace(r, backend=dataclasses.replace(r.backend, events=kept))
         robots[name], _ = replayed(with_kept, make_backend(cfg.backend), run.reference)
     joint = joint_ate(dataclasses.replace(run, robots=robots))
-    return {**joint.get("backend", {}), "team": joint.get("team", {}).get("backend")}
+    if set(joint.get("backend", {})) != set(run.truth) & set(run.robots):
+        return None
+    return {**joint["backend"], "team": joint["team"]["backend"]}
 
 
-def spread(folder: Path, draws: int, drop: float, seed: int = 0) -> tuple[dict, dict]:
-    """(the run replayed whole, {name: percentiles over the draws}) for the run in ``folder``."""
+def spread(folder: Path, draws: int, drop: float, seed: int = 0) -> tuple[dict, dict, int]:
+    """(the run replayed whole, {name: percentiles over the counted draws}, draws not counted) for the run
+    in ``folder``."""
     run = read_run(folder)
     missing = [n for n, r in run.robots.items() if n not in run.truth or r.backend is None]
     if missing or not run.robots:
@@ -56,21 +69,28 @@ def spread(folder: Path, draws: int, drop: float, seed: int = 0) -> tuple[dict, 
     cfg = load_config(folder / "config.yaml")
     rng = np.random.default_rng(seed)
     whole = scored(run, cfg, 0.0, None)
-    samples = [scored(run, cfg, drop, rng) for _ in range(draws)]
-    names = [n for n in whole if whole[n] is not None]
-    return whole, {n: np.percentile([s[n] for s in samples], PERCENTILES) for n in names}
+    if whole is None:
+        raise SystemExit(f"{folder}: a robot with ground truth is not in the shared frame")
+    drawn = [scored(run, cfg, drop, rng) for _ in range(draws)]
+    samples = [s for s in drawn if s is not None]
+    pct = {n: np.percentile([s[n] for s in samples], PERCENTILES) for n in whole} if samples else {}
+    return whole, pct, len(drawn) - len(samples)
 
 
 def table(results: dict, draws: int, drop: float, command: str) -> str:
     rows = ["| run | robot | replayed whole [m] | " + " | ".join(f"p{p} [m]" for p in PERCENTILES) + " |",
             "|---|---|---|" + "---|" * len(PERCENTILES)]
-    for folder, (whole, pct) in results.items():
-        for name, p in pct.items():
-            cells = " | ".join(f"{v:.3f}" for v in p)
+    lost = []
+    for folder, (whole, pct, skipped) in results.items():
+        for name in whole:
+            values = pct.get(name, [None] * len(PERCENTILES))
+            cells = " | ".join("n/a" if v is None else f"{v:.3f}" for v in values)
             rows.append(f"| {folder} | {name} | {whole[name]:.3f} | {cells} |")
+        lost.append(f"{folder} {skipped}")
     return (f"# Spread of the joint ATE over a run's loops\n\n`{command}`\n\n" + "\n".join(rows) +
-            f"\n\n{draws} draws, each leaving out {drop:.0%} of every robot's inter-robot loops at random; "
-            "`team` is the RMSE over every pose of every robot under the one alignment.\n")
+            f"\n\n{draws} draws, each leaving out {drop:.0%} of every robot's kept inter-robot loops at "
+            "random;\n`team` is the RMSE over every pose of every robot in the shared frame under the one "
+            f"alignment.\nDraws not counted (a robot left out of the shared frame): {', '.join(lost)}.\n")
 
 
 def main(argv=None) -> None:

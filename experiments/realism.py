@@ -21,6 +21,7 @@ scan of 08 seen from above).
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -93,8 +94,9 @@ def horizontal(run: Path, summary: dict) -> float | None:
     if not (run / "robots" / "r0").exists() or not r0.get("rpe_segments_m"):
         return None
     result = read_run(run)
-    return horizontal_relative_error(result.robots["r0"].corrected, result.truth["r0"].gt_poses,
-                                     r0["rpe_segments_m"])
+    v = horizontal_relative_error(result.robots["r0"].corrected, result.truth["r0"].gt_poses,
+                                  r0["rpe_segments_m"])
+    return None if math.isnan(v) else v  # as the summary's own figure: null in realism.json
 
 
 def rows(summaries: dict, sequences: list[str], runs: Path) -> list[dict]:

@@ -303,11 +303,12 @@ verified candidate.
   3.63 m over both). One alignment serves both robots, so placing r1 better (3.03 -> 2.78 m) moved r0's
   figure the other way. The run's loops resampled ([joint_spread.md](results/joint_spread.md), on the two
   runs' folders: `verify_both` the 89915f1 run, `verify_newer` 6c75686's; 40 draws, a fifth of each
-  robot's loops left out, replayed) give the team 3.03-3.09 m (p10-p90, median 3.06)
-  with each pair verified by both robots and 3.06-3.10 m (median 3.07) with each verified once: the
-  two overlap, while r0's figure moves from 3.03-3.18 to 3.41-3.58 m with the loops the robots share; the map's dynamic and
-  static figures to 1e-4, its distance to the truth in the shared frame, which follows the frame
-  transform, 1.41 -> 2.59 m (r0's own points, median) and 1.66 -> 1.90 m (r1's). The loops themselves
+  robot's kept loops between robots left out, replayed) give the team 3.03-3.09 m (p10-p90, median
+  3.06) with each pair verified by both robots and 3.06-3.10 m (median 3.07) with each verified once:
+  the two overlap, while r0's figure moves from 3.03-3.18 to 3.41-3.58 m with the loops the robots
+  share; the map's dynamic and static figures to 1e-4, its distance to the truth in the shared frame,
+  which follows the frame transform, 1.41 -> 2.59 m (r0's own points, median) and 1.66 -> 1.90 m
+  (r1's). The loops themselves
   are as good: median error of the accepted loops 0.073 / 0.063 m for a robot's own and 0.060 / 0.063 m
   for those its peer sent (r0 / r1), against 0.069 / 0.083 m before. The
   global map holds 10.8 / 13.1 bytes a point (26.9 / 18.9 MB per km). In a networked robot the back half runs beside the

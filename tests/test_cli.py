@@ -58,6 +58,9 @@ def test_run_writes_the_results_folder(tmp_path, backend):
     assert b["submap_bytes_mean"]["3d"] > b["submap_bytes_mean"]["2.5d"]
     assert s["robots"]["r0"]["keyframes"] > 3 and s["robots"]["r1"]["submaps_received"]["r0"] > 3
     assert s["joint"]["reference"] == "r0" and "r0" in s["joint"]["robots_in_shared_frame"]
+    team = s["joint"]["team"]["backend"]  # the team's figure, the last row of the first table
+    assert min(s["joint"]["backend"].values()) <= team <= max(s["joint"]["backend"].values())
+    assert f"| all, one alignment | | | | {team:.3f} |" in (out / "summary.md").read_text()
     assert s["timing"]["backend_step_ms"]["kind"] == backend
     steps = s["timing"]["backend_step_ms"]["r0"]
     assert (steps["mean"] > 0

@@ -78,3 +78,22 @@ def test_the_horizontal_drift_leaves_out_height_only():
     stretched[:, :3, 3] *= 1.01  # a scale error, all of it horizontal
     assert horizontal_relative_error(stretched, gt, lengths) == pytest.approx(
         relative_errors(stretched, gt, lengths)[0], rel=1e-6)
+
+
+def test_the_horizontal_drift_is_cut_in_the_segment_s_starting_frame():
+    """A level road that tips onto a 30 degree ramp, and a drift straight up from the level road: every
+    100 m segment starts on the level, so none of it is horizontal there, though the segments' ends lean."""
+    from dslam.eval.metrics import horizontal_relative_error, relative_errors
+
+    a = np.deg2rad(30.0)
+    R = np.array([[np.cos(a), 0.0, -np.sin(a)], [0.0, 1.0, 0.0], [np.sin(a), 0.0, np.cos(a)]])  # nose up
+    gt = np.repeat(np.eye(4)[None], 245, axis=0)  # 245 m: no 95-105 m segment starts on the ramp
+    for k in range(245):
+        s = max(k - 150, 0)
+        gt[k, :3, 3] = [min(k, 150) + s * np.cos(a), 0.0, s * np.sin(a)]
+        if k > 150:
+            gt[k, :3, :3] = R
+    est = gt.copy()
+    est[:, 2, 3] += 0.01 * np.arange(245)  # 1 cm a metre, up in the level road's frame
+    assert relative_errors(est, gt, [100.0])[0] == pytest.approx(1.0, rel=0.1)
+    assert horizontal_relative_error(est, gt, [100.0]) == pytest.approx(0.0, abs=1e-9)

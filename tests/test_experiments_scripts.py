@@ -197,6 +197,16 @@ def _joint_spread_on(folder: Path, out: Path) -> None:
         assert v == pytest.approx([want] * 4, abs=1e-3)
     with pytest.raises(SystemExit, match="--drop must be in"):
         joint_spread.main(["--run", str(folder), "--drop", "1.5", "--out", str(out)])
+    from dslam.results import read_run
+
+    kept = [len(joint_spread.kept_loops(list(r.backend.events))) for r in read_run(folder).robots.values()]
+    assert min(kept) >= 2  # so that half of them leaves some out
+    joint_spread.main(["--run", str(folder), "--draws", "3", "--drop", "0.5", "--out", str(out)])
+    text = (out / "joint_spread.md").read_text()
+    skipped = int(text.rsplit(" ", 1)[1].rstrip(".\n"))
+    rows = [r.split(" | ") for r in text.splitlines() if r.startswith("| ")][1:]
+    moved = any(abs(float(v.strip(" |")) - float(r[2])) > 1e-6 for r in rows for v in r[3:] if "n/a" not in v)
+    assert 0 <= skipped <= 3 and (moved or skipped == 3)  # the draws left loops out
 
 
 def _loop_oracle_on(folder: Path, out: Path) -> None:
@@ -332,3 +342,16 @@ def test_coarse_gate_reads_a_run_s_grids(tmp_path):
     assert n > 0 and "choosing the same match" in text
     with pytest.raises(SystemExit, match="no loop grids"):
         coarse_gate.main(["--run", str(run), "--robot", "r9", "--out", str(tmp_path / "res")])
+
+
+def test_the_spread_draws_only_from_the_loops_pcm_kept():
+    import joint_spread
+
+    from dslam.backend.events import KeyframeAdded, LoopAdded, LoopRemoved
+
+    def loop(name):
+        return LoopAdded("r1", 0, np.eye(4), np.eye(4), j=0, loop_id=name)
+
+    events = [KeyframeAdded(0, np.eye(4)), loop(("r1", 0, 0)), loop(("r1", 0, 1)),
+              LoopRemoved(("r1", 0, 0)), loop(None)]
+    assert joint_spread.kept_loops(events) == [2, 4]

@@ -6,7 +6,8 @@ sliding window's own contribution is visible next to it.
 
 One alignment serves all robots, so a change that places one robot better can move another's figure
 either way: the alignment shifts towards the one that fits. ``team`` is the RMSE over every pose of every
-robot under that alignment, the figure the alignment minimises, and so the one that compares runs.
+robot in the shared frame with ground truth under that alignment, the figure the alignment minimises,
+and so the one that compares runs.
 """
 
 from __future__ import annotations
@@ -45,14 +46,22 @@ def _squared_errors(tracks: dict[str, np.ndarray], gt: dict[str, np.ndarray]) ->
     return {n: np.sum(((A[None] @ tracks[n])[:, :3, 3] - gt[n][:, :3, 3]) ** 2, axis=1) for n in names}
 
 
+def _per_robot(sq: dict[str, np.ndarray]) -> dict[str, float]:
+    return {n: float(np.sqrt(np.mean(e))) for n, e in sq.items()}
+
+
+def _pooled(sq: dict[str, np.ndarray]) -> float:
+    return float(np.sqrt(np.mean(np.concatenate(list(sq.values())))))
+
+
 def joint_rmse(tracks: dict[str, np.ndarray], gt: dict[str, np.ndarray]) -> dict[str, float]:
     """Per robot ATE RMSE (m) after one common SE(3) alignment of all ``tracks`` (shared frame) to ``gt``."""
-    return {n: float(np.sqrt(np.mean(e))) for n, e in _squared_errors(tracks, gt).items()}
+    return _per_robot(_squared_errors(tracks, gt))
 
 
 def team_rmse(tracks: dict[str, np.ndarray], gt: dict[str, np.ndarray]) -> float:
     """ATE RMSE (m) over all poses of all ``tracks`` after the one common alignment of :func:`joint_rmse`."""
-    return float(np.sqrt(np.mean(np.concatenate(list(_squared_errors(tracks, gt).values())))))
+    return _pooled(_squared_errors(tracks, gt))
 
 
 def joint_ate(run: Run) -> dict:
@@ -65,6 +74,6 @@ def joint_ate(run: Run) -> dict:
         return out
     out["team"] = {}
     for label, tracks in (("backend", est), ("odometry", odo)):
-        out[label] = joint_rmse({n: tracks[n] for n in gt}, gt)
-        out["team"][label] = team_rmse({n: tracks[n] for n in gt}, gt)
+        sq = _squared_errors({n: tracks[n] for n in gt}, gt)
+        out[label], out["team"][label] = _per_robot(sq), _pooled(sq)
     return out

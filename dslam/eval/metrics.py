@@ -91,16 +91,20 @@ def relative_errors(est: np.ndarray, gt: np.ndarray, lengths: list[float]) -> tu
 
 def horizontal_relative_error(est: np.ndarray, gt: np.ndarray, lengths: list[float]) -> float:
     """The translation part of :func:`relative_errors` (%) with each segment's error vector cut to its
-    x and y in the segment's starting frame: the drift without its height part. The same segments as
-    evo's RPE there (its pairs by path length, 5 % tolerance, every start frame)."""
+    x and y in the segment's starting frame (the LiDAR's, so "height" is the sensor's z there, which
+    leans with the road): the drift without its height part. The same segments as evo's RPE there (its
+    pairs by path length, 5 % tolerance, every start frame) and the same error norm: evo's
+    ``inv(T_i_j gt) T_i_j est`` has the length of ``t_i_j est - t_i_j gt``, which is in frame i. NaN
+    without a segment."""
     errs = []
     for L in lengths:
         pairs = filters.filter_pairs_by_path(list(gt), L, 0.05 * L, all_pairs=True)
         if not pairs:
             continue
         i, j = np.array(pairs).T
-        E = np.linalg.inv(np.linalg.inv(gt[i]) @ gt[j]) @ (np.linalg.inv(est[i]) @ est[j])
-        errs.append(np.linalg.norm(E[:, :2, 3], axis=1) / L)
+        t_est = (np.linalg.inv(est[i]) @ est[j])[:, :3, 3]
+        t_gt = (np.linalg.inv(gt[i]) @ gt[j])[:, :3, 3]
+        errs.append(np.linalg.norm((t_est - t_gt)[:, :2], axis=1) / L)
     return float(np.mean(np.concatenate(errs)) * 100.0) if errs else float("nan")
 
 
