@@ -358,6 +358,17 @@ verified candidate.
   returns 0.69 (-0.19), footprint noise 0.76 (-0.12), canopy penetration 0.77 (-0.12), rolling sweep 0.83,
   vertical-angle error 0.85, parked cars changing 0.89 (0.00); rough-surface backscatter off makes it worse,
   1.46 (+0.58), since asphalt then stops returning beyond about 20 m. No single effect explains the excess.
+- **Where the excess lies: height** (`python experiments/realism.py --no-effects --set
+  odometry.registration.max_num_threads=1` at 6c2dbd5, the table by `--cached-only`:
+  [realism_horizontal/realism.md](results/realism_horizontal/realism.md); its last column cuts each
+  segment's error to x and y in its starting frame): 0.80 % on average over 00-10 (8 of 11 within a factor
+  of 2), 0.26 % without the height part, 0.18-0.36 % on every sequence. The straight roads' excess is
+  height: 01 2.16 % (0.33 % horizontal), 04 0.86 % (0.19 %), 06 0.61 % (0.18 %), 09 0.94 % (0.36 %). On 01
+  (`--sequences 01 --effects-on 01`, [realism_01_effects/realism.md](results/realism_01_effects/realism.md))
+  each ground-touching effect adds to it (switched off: the detection level 1.22 %, per-laser calibration
+  1.43 %, the suburb 1.59 %, mixed returns 1.80 %, footprint noise 1.85 %; backscatter off 3.29 %) while
+  the horizontal part stays 0.26-0.39 %; `ideal` gives 0.31 % (0.19 %). The odometry ends 228 m above
+  the truth on 01 ([docs/datasets.md](../docs/datasets.md)).
 - **Place recognition under `realism: ideal`** (`python experiments/pr_curves.py --set
   mapping.enabled=false`, as committed in e9f532a): 720 queries, 88 with a revisit; area under the PR curve
   0.625 for RING against 0.496 for Scan Context; best F1 0.743 and 0.588. [pr_curves.md](#pr_curvesmd) is
