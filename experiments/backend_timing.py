@@ -43,6 +43,15 @@ def back_ends(cfg):
     }
 
 
+def read_replayable(folder: Path):
+    """The run in ``folder``, which must have a back end and the truth for every robot (else SystemExit)."""
+    run = read_run(folder)
+    missing = [n for n, r in run.robots.items() if n not in run.truth or r.backend is None]
+    if missing or not run.robots:
+        raise SystemExit(f"{folder}: no back end or no truth for {missing or 'any robot'}")
+    return run
+
+
 def replayed(r, backend, reference: str):
     """Robot result ``r`` as if its run had used ``backend``: its recorded back-end inputs replayed into
     it."""

@@ -21,14 +21,13 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-from backend_timing import replayed  # noqa: E402
+from backend_timing import read_replayable, replayed  # noqa: E402
 from common import RESULTS, command_line, publish  # noqa: E402
 
 from dslam.backend.events import LoopAdded, LoopRemoved  # noqa: E402
 from dslam.backend.factory import make_backend  # noqa: E402
 from dslam.config import load_config  # noqa: E402
 from dslam.eval.joint import joint_ate  # noqa: E402
-from dslam.results import read_run  # noqa: E402
 from dslam.results.records import Run  # noqa: E402
 
 PERCENTILES = (10, 50, 90)
@@ -62,10 +61,7 @@ def scored(run: Run, cfg, drop: float, rng: np.random.Generator | None) -> dict[
 def spread(folder: Path, draws: int, drop: float, seed: int = 0) -> tuple[dict, dict, int]:
     """(the run replayed whole, {name: percentiles over the counted draws}, draws not counted) for the run
     in ``folder``."""
-    run = read_run(folder)
-    missing = [n for n, r in run.robots.items() if n not in run.truth or r.backend is None]
-    if missing or not run.robots:
-        raise SystemExit(f"{folder}: no back end or no truth for {missing or 'any robot'}")
+    run = read_replayable(folder)
     cfg = load_config(folder / "config.yaml")
     rng = np.random.default_rng(seed)
     whole = scored(run, cfg, 0.0, None)

@@ -27,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
-from backend_timing import replayed  # noqa: E402
+from backend_timing import read_replayable, replayed  # noqa: E402
 from common import RESULTS, command_line, publish  # noqa: E402
 from loop_noise import own_ate  # noqa: E402
 
@@ -39,7 +39,6 @@ from dslam.eval.loops import gt_kf_poses  # noqa: E402
 from dslam.eval.metrics import align_se3  # noqa: E402
 from dslam.loops.detector import LoopParams  # noqa: E402
 from dslam.loops.se2 import planar  # noqa: E402
-from dslam.results import read_run  # noqa: E402
 from dslam.results.records import Run  # noqa: E402
 
 TIGHT = [0.002] * 3 + [0.02] * 3  # rad x3, m x3
@@ -176,10 +175,7 @@ def main(argv=None) -> None:
     ap.add_argument("--run", type=Path, required=True, help="a finished run's folder, with truth/")
     ap.add_argument("--out", type=Path, default=RESULTS)
     a = ap.parse_args(argv)
-    run = read_run(a.run)
-    missing = [n for n, r in run.robots.items() if n not in run.truth or r.backend is None]
-    if missing or not run.robots:
-        raise SystemExit(f"{a.run}: no back end or no truth for {missing or 'any robot'}")
+    run = read_replayable(a.run)
     config = yaml.safe_load((a.run / "config.yaml").read_text()) if (a.run / "config.yaml").exists() else {}
     sent = (config.get("comm") or {}).get("pose", "odometry")
     gnss = any(isinstance(e, PeerGnssAdded) or getattr(e, "gnss", None) is not None

@@ -107,8 +107,8 @@ def rows(summaries: dict, sequences: list[str], runs: Path) -> list[dict]:
             for s in sequences if f"seq{s}" in summaries]
 
 
-def table(summaries: dict, sequences: list[str], runs: Path, command: str, effects_on: str = "08") -> str:
-    table_rows = rows(summaries, sequences, runs)
+def table(summaries: dict, table_rows: list[dict], runs: Path, command: str, effects_on: str = "08") -> str:
+    """``realism.md`` from the runs' ``summaries`` and their :func:`rows`."""
     lines = [f"# Simulated scans against KISS-ICP's published drift\n\n`{command}`\n",
              "| sequence | simulated [%] | published, real scans [%] | ratio | points a scan "
              "| simulated, horizontal [%] |",
@@ -133,10 +133,11 @@ def table(summaries: dict, sequences: list[str], runs: Path, command: str, effec
     if any(k in summaries for k in effects.values()) and f"seq{effects_on}" in summaries:
         full = summaries[f"seq{effects_on}"]["robots"]["r0"].get("rpe_trans_percent")
         key = f"seq{effects_on}"
+        done = {r["sequence"]: r["sim_horizontal_err_percent"] for r in table_rows}
+        flat = done[effects_on] if effects_on in done else horizontal(runs / key, summaries[key])
         lines += [f"\nOn {effects_on}, one effect switched off at a time:\n",
                   "| switched off | drift [%] | change | horizontal [%] |", "|---|---|---|---|",
-                  f"| nothing (realism: kitti) | {fmt(full)} | | "
-                  f"{fmt(horizontal(runs / key, summaries[key]))} |"]
+                  f"| nothing (realism: kitti) | {fmt(full)} | | {fmt(flat)} |"]
         for name, key in effects.items():
             if key in summaries:
                 v = summaries[key]["robots"]["r0"].get("rpe_trans_percent")
@@ -188,8 +189,9 @@ def main(argv=None) -> None:
     names = a.effects.split(",") if a.effects else None
     conds = conditions(a.config, a.gt, sequences, effects_on, a.overrides, a.frames, names)
     summaries = run_conditions(conds, a.runs, executor(a), a.cached_only)
-    publish(a.out, "realism", table(summaries, sequences, a.runs, command_line(), effects_on or "08"))
-    (a.out / "realism.json").write_text(json.dumps(rows(summaries, sequences, a.runs), indent=1))
+    table_rows = rows(summaries, sequences, a.runs)
+    publish(a.out, "realism", table(summaries, table_rows, a.runs, command_line(), effects_on or "08"))
+    (a.out / "realism.json").write_text(json.dumps(table_rows, indent=1))
     seq = "08" if "08" in sequences else sequences[0]
     scan_figure(a.config, FRONT_END + sequence_overrides(a.gt, seq, a.frames) + a.overrides,
                 a.out / "realism_scan.png")
