@@ -185,6 +185,8 @@ def test_backend_timing_on_a_tiny_input(tmp_path):
 
 def _joint_spread_on(folder: Path, out: Path) -> None:
     """With nothing dropped every draw is the run's own result; dropping loops moves it."""
+    import shutil
+
     import joint_spread
 
     joint = json.loads((folder / "summary.json").read_text())["joint"]
@@ -207,6 +209,10 @@ def _joint_spread_on(folder: Path, out: Path) -> None:
     rows = [r.split(" | ") for r in text.splitlines() if r.startswith("| ")][1:]
     moved = any(abs(float(v.strip(" |")) - float(r[2])) > 1e-6 for r in rows for v in r[3:] if "n/a" not in v)
     assert 0 <= skipped <= 3 and (moved or skipped == 3)  # the draws left loops out
+    blind = shutil.copytree(folder, out / "no_truth_run")  # a run without r1's truth cannot be replayed
+    (blind / "truth" / "r1.npz").unlink()
+    with pytest.raises(SystemExit, match=r"no back end or no truth for \['r1'\]"):
+        joint_spread.main(["--run", str(blind), "--out", str(out)])
 
 
 def _loop_oracle_on(folder: Path, out: Path) -> None:
