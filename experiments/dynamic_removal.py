@@ -1,8 +1,8 @@
 """Which points dynamic point removal takes, against the simulator's truth: the motion filter (eq. 4, frame
 to frame) alone, on a window of simulated scans with ground-truth poses, so that nothing but the filter
 and the scans counts. Keyframes are made as a robot makes them (``keyframes``: 4 m or 20 degrees apart,
-0.5 m voxels), their points kept within the map's 50 m, their heights taken over the keyframe's 2.5D
-grid (the ground guard).
+0.5 m voxels), their points kept within the map's 50 m, their heights taken over the local ground of the
+keyframe's stacked cloud (the ground guard, :mod:`dslam.grids.ground`).
 
     python experiments/dynamic_removal.py [--config configs/kitti08_quick.yaml] [--start 1000] [--stop 1300]
 
@@ -25,7 +25,7 @@ from dslam.core.frame import PointLabel  # noqa: E402
 from dslam.core.geometry import transform_points  # noqa: E402
 from dslam.frontend.keyframes import KeyframeSelector  # noqa: E402
 from dslam.frontend.submaps import height_grid  # noqa: E402
-from dslam.grids.heightgrid import height_above_ground  # noqa: E402
+from dslam.grids.ground import height_over, local_ground  # noqa: E402
 from dslam.mapping.dynamic import MotionFilter  # noqa: E402
 
 DISTANCE_BINS_M = (0.0, 0.1, 0.3, 1.0, np.inf)
@@ -44,8 +44,8 @@ def decide(ds, cfg, start: int, stop: int) -> list:
             continue
         near = np.linalg.norm(kf.cloud, axis=1) <= cfg.mapping.points.max_range_m
         kf.cloud, kf.labels = kf.cloud[near], kf.labels[near]
-        grid, _ = height_grid(selector.keyframes, cfg.grid)
-        motion.add_keyframe(kf, height_above_ground(grid, kf.cloud))
+        grid, stacked = height_grid(selector.keyframes, cfg.grid)
+        motion.add_keyframe(kf, height_over(local_ground(stacked, grid, cfg.mapping.ground), grid, kf.cloud))
     return decided + motion.finish()
 
 

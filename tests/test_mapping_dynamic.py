@@ -6,7 +6,8 @@ import pytest
 from dslam.core.geometry import make_T
 from dslam.frontend.keyframes import KeyframeSelector
 from dslam.frontend.submaps import height_grid
-from dslam.grids.heightgrid import GridParams, height_above_ground
+from dslam.grids.ground import height_over, local_ground
+from dslam.grids.heightgrid import GridParams
 from dslam.mapping.dynamic import MotionFilter, MotionFilterParams
 from dslam.mapping.rangeimage import RangeImage, RangeImageParams, _pixels, evidence_many
 from tests.helpers import box_mesh, scan_meshes, street_scene
@@ -24,7 +25,8 @@ def _drive(frames=40, params: MotionFilterParams | None = None):
         done += mf.add_scan(i, T, pts)
         kf = sel.offer(i, 0.1 * i, T, pts, labels)
         if kf is not None:
-            mf.add_keyframe(kf, height_above_ground(height_grid(sel.keyframes, GridParams())[0], kf.cloud))
+            grid, stacked = height_grid(sel.keyframes, GridParams())
+            mf.add_keyframe(kf, height_over(local_ground(stacked, grid), grid, kf.cloud))
     return done + mf.finish()
 
 

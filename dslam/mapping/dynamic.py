@@ -64,7 +64,8 @@ class MotionFilterParams(BaseModel):
                                     "tested points are split into (None: no clusters)")
     cluster_share: float = Field(0.5, gt=0, le=1, description="a cluster with this share of its points "
                                  "dynamic is dynamic as a whole")
-    min_height_m: float = Field(0.3, ge=0)
+    min_height_m: float = Field(0.2, ge=0, description="points at most this over the local ground are never "
+                                "called dynamic (the ground guard)")
     far_m: float | None = Field(40.0, gt=0, description="points farther than this from the keyframe's sensor "
                                 "are also tested against the scans up to far_window_frames (None: not)")
     far_window_frames: int = Field(40, ge=1)

@@ -14,7 +14,8 @@ import logging
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from dslam.grids.heightgrid import HeightGrid, height_above_ground
+from dslam.grids.ground import GroundParams, height_over, local_ground
+from dslam.grids.heightgrid import HeightGrid
 from dslam.mapping.dynamic import MotionFilter, MotionFilterParams
 from dslam.mapping.global_map import GlobalMap, GlobalMapParams
 from dslam.mapping.height_map import GlobalHeightMap, HeightRaster, cleared_by_others
@@ -29,6 +30,7 @@ class MapConfig(BaseModel):
     enabled: bool = True
     points: GlobalMapParams = GlobalMapParams()
     motion_filter: MotionFilterParams = MotionFilterParams()
+    ground: GroundParams = GroundParams()
     cross_robot: bool = Field(True, description="eq. 5: clear points where another robot saw free space")
     # Eq. 5 clears points between these heights above the local ground. The ground under a point is the
     # lowest return within a few cells, so kerbs, verges and slopes put ground points up to half a metre
@@ -60,7 +62,7 @@ class RobotMap:
         self.points = GlobalMap(cfg.points)
         self.heights = GlobalHeightMap(cfg.height_cell_m)
         self._may_clear: dict[int, np.ndarray] = {}
-        self._heights: dict[int, np.ndarray | None] = {}  # own keyframe points' heights above ground
+        self._heights: dict[int, np.ndarray] = {}  # own keyframe points' heights above ground
         self._peer_poses: dict[tuple[str, int], np.ndarray] = {}  # peer keyframe poses, peer odometry frame
         self.raster: HeightRaster | None = None
 
@@ -70,13 +72,19 @@ class RobotMap:
             for kf in self.motion.add_scan(index, T_odom_lidar, points):
                 self._add_own(kf)
 
-    def on_keyframe(self, kf, grid: HeightGrid) -> None:
+    def on_keyframe(self, kf, grid: HeightGrid, stacked: np.ndarray) -> None:
+        """An own keyframe, with its 2.5D grid and the stacked cloud (keyframe frame) it was built from:
+        its points' heights over the local ground (:mod:`dslam.grids.ground`) guard both removal rules."""
         self.heights.add((self.name, kf.id), grid)
-        h = self._heights[kf.id] = height_above_ground(grid, kf.cloud) if grid.ground is not None else None
+        h = self._heights[kf.id] = self.heights_of(kf.cloud, grid, stacked)
         if self.cfg.motion_filter.enabled:
             self.motion.add_keyframe(kf, h)
         else:
             self._add_own(kf)
+
+    def heights_of(self, points: np.ndarray, grid: HeightGrid, stacked: np.ndarray) -> np.ndarray:
+        """(N,) heights of ``points`` (keyframe frame) over the local ground of ``stacked``."""
+        return height_over(local_ground(stacked, grid, self.cfg.ground, self.cfg.sensor_height_m), grid, points)
 
     def on_peer_submap(self, peer: str, kf_id: int, grid: HeightGrid, T_odom_peer: np.ndarray) -> None:
         """A peer's submap, whenever it arrives (after an outage too): it joins both maps."""
@@ -88,12 +96,8 @@ class RobotMap:
 
     def _add_own(self, kf) -> None:
         a, kept = self.points.add((self.name, kf.id), kf.cloud, None, kf.labels)
-        h = self._heights.pop(kf.id)
-        if h is not None:
-            h = h[kept]
-            self._may_clear[kf.id] = (h > self.cfg.clear_above_m) & (h < self.cfg.clear_below_m)
-        else:
-            self._may_clear[kf.id] = np.zeros(len(a.cm), bool)  # no ground, no safe clearing
+        h = self._heights.pop(kf.id)[kept]
+        self._may_clear[kf.id] = (h > self.cfg.clear_above_m) & (h < self.cfg.clear_below_m)
         if kf.dynamic is not None:
             self.points.flag((self.name, kf.id), MOTION, kf.dynamic[kept])
 
@@ -137,6 +141,10 @@ class NullMap:
 
     def on_scan(self, *a) -> None: ...
     def on_keyframe(self, *a) -> None: ...
+    def heights_of(self, points: np.ndarray, grid: HeightGrid, stacked: np.ndarray) -> np.ndarray:
+        """(N,) heights of ``points`` (keyframe frame) over the local ground of ``stacked``."""
+        return height_over(local_ground(stacked, grid, self.cfg.ground, self.cfg.sensor_height_m), grid, points)
+
     def on_peer_submap(self, *a) -> None: ...
     def finish(self) -> None: ...
     def follow(self, *a) -> int: return 0

@@ -113,7 +113,7 @@ class Robot:
     def _publish(self, kf: Keyframe) -> None:
         grid, stacked = self.front.grid()
         with self.clock.stage(Stage.MAPPING):
-            self.map.on_keyframe(kf, grid)
+            self.map.on_keyframe(kf, grid, stacked)
         with self.clock.stage(Stage.BACKEND):
             self.backend.add_keyframe(kf.id, kf.T_odom_lidar, self._gnss(kf.gnss))
             self.shared.observe()
