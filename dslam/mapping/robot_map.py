@@ -84,7 +84,8 @@ class RobotMap:
 
     def heights_of(self, points: np.ndarray, grid: HeightGrid, stacked: np.ndarray) -> np.ndarray:
         """(N,) heights of ``points`` (keyframe frame) over the local ground of ``stacked``."""
-        return height_over(local_ground(stacked, grid, self.cfg.ground, self.cfg.sensor_height_m), grid, points)
+        ground = local_ground(stacked, grid, self.cfg.ground, self.cfg.sensor_height_m)
+        return height_over(ground, grid, points)
 
     def on_peer_submap(self, peer: str, kf_id: int, grid: HeightGrid, T_odom_peer: np.ndarray) -> None:
         """A peer's submap, whenever it arrives (after an outage too): it joins both maps."""
@@ -141,10 +142,6 @@ class NullMap:
 
     def on_scan(self, *a) -> None: ...
     def on_keyframe(self, *a) -> None: ...
-    def heights_of(self, points: np.ndarray, grid: HeightGrid, stacked: np.ndarray) -> np.ndarray:
-        """(N,) heights of ``points`` (keyframe frame) over the local ground of ``stacked``."""
-        return height_over(local_ground(stacked, grid, self.cfg.ground, self.cfg.sensor_height_m), grid, points)
-
     def on_peer_submap(self, *a) -> None: ...
     def finish(self) -> None: ...
     def follow(self, *a) -> int: return 0
