@@ -42,7 +42,8 @@ class GroundParams(BaseModel):
 def _cell_quantiles(flat: np.ndarray, z: np.ndarray, n_cells: int, q: float) -> tuple[np.ndarray, np.ndarray]:
     """(low, high) per cell: the ``q`` and ``1 - q`` quantiles (nearest rank) of the heights ``z`` of the
     points in each flat cell index; +inf / -inf in empty cells."""
-    order = np.lexsort((z, flat))
+    z0 = float(z.min())
+    order = np.argsort(flat * (float(z.max()) - z0 + 1.0) + (z - z0))  # by cell, then height: one sort key
     flat, z = flat[order], z[order]
     starts = np.flatnonzero(np.r_[True, flat[1:] != flat[:-1]])
     counts = np.diff(np.r_[starts, len(flat)])
