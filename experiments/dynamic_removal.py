@@ -8,7 +8,8 @@ keyframe's stacked cloud (the ground guard, :mod:`dslam.grids.ground`).
 
 Tabulates the share removed of each label (static, dynamic, changed, mixed returns), the static points
 removed by their distance to the true surface and by the surface they lie nearest, and the dynamic
-points missed by range. Writes ``dynamic_removal.md``.
+points missed by range; by label and by surface also the share above the ground guard (the points
+tested at all). Writes ``dynamic_removal.md``.
 """
 
 from __future__ import annotations
@@ -25,17 +26,18 @@ from dslam.core.frame import PointLabel  # noqa: E402
 from dslam.core.geometry import transform_points  # noqa: E402
 from dslam.frontend.keyframes import KeyframeSelector  # noqa: E402
 from dslam.frontend.submaps import height_grid  # noqa: E402
-from dslam.grids.ground import height_over, local_ground  # noqa: E402
+from dslam.grids.ground import ground_heights  # noqa: E402
 from dslam.mapping.dynamic import MotionFilter  # noqa: E402
 
 DISTANCE_BINS_M = (0.0, 0.1, 0.3, 1.0, np.inf)
 RANGE_BINS_M = (0.0, 15.0, 30.0, 40.0, 50.0)
 
 
-def decide(ds, cfg, start: int, stop: int) -> list:
-    """The keyframes of frames [start, stop), with their ``dynamic`` flags."""
+def decide(ds, cfg, start: int, stop: int) -> tuple[list, dict]:
+    """The keyframes of frames [start, stop), with their ``dynamic`` flags, and each keyframe's points'
+    heights over the local ground (by keyframe id)."""
     selector, motion = KeyframeSelector(cfg.keyframes), MotionFilter(cfg.mapping.motion_filter)
-    decided = []
+    decided, heights = [], {}
     for i in range(start, stop):
         f, T = ds.frame(i), ds.gt_poses[i]
         decided += motion.add_scan(i, T, f.points)
@@ -45,13 +47,15 @@ def decide(ds, cfg, start: int, stop: int) -> list:
         near = np.linalg.norm(kf.cloud, axis=1) <= cfg.mapping.points.max_range_m
         kf.cloud, kf.labels = kf.cloud[near], kf.labels[near]
         grid, stacked = height_grid(selector.keyframes, cfg.grid)
-        motion.add_keyframe(kf, height_over(local_ground(stacked, grid, cfg.mapping.ground), grid, kf.cloud))
-    return decided + motion.finish()
+        heights[kf.id] = ground_heights(kf.cloud, grid, stacked, cfg.mapping.ground)
+        motion.add_keyframe(kf, heights[kf.id])
+    return decided + motion.finish(), heights
 
 
-def breakdown(decided: list, world) -> dict:
+def breakdown(decided: list, world, heights: dict, guard_m: float) -> dict:
     """Removal by label; static removal by distance to the true surface and by nearest surface; missed
-    dynamic points by range."""
+    dynamic points by range; with each the share of points above the ground guard (``guard_m`` over
+    the local ground), the only ones tested."""
     import open3d as o3d
 
     from dslam.sim.lidar import make_scene
@@ -59,6 +63,7 @@ def breakdown(decided: list, world) -> dict:
 
     lab = np.concatenate([k.labels for k in decided])
     removed = np.concatenate([k.dynamic for k in decided])
+    above = np.concatenate([heights[k.id] > guard_m for k in decided])
     rng = np.concatenate([np.linalg.norm(k.cloud, axis=1) for k in decided])
     pts = np.concatenate([transform_points(k.T_odom_lidar, k.cloud) for k in decided]).astype(np.float32)
     scene = make_scene(world.vertices, world.triangles)
@@ -66,12 +71,14 @@ def breakdown(decided: list, world) -> dict:
     dist = scene.compute_distance(q).numpy()
     kind = np.asarray(world.kinds)[scene.compute_closest_points(q)["primitive_ids"].numpy()]
     static = lab == PointLabel.STATIC
-    out = {"labels": {c.name.lower(): (int((lab == c).sum()), _share(removed[lab == c])) for c in PointLabel}}
+    out = {"labels": {c.name.lower(): (int((lab == c).sum()), _share(removed[lab == c]),
+                                       _share(above[lab == c])) for c in PointLabel}}
     out["static_by_distance"] = [(lo, hi, int((static & (dist >= lo) & (dist < hi)).sum()),
                                   _share(removed[static & (dist >= lo) & (dist < hi)]))
                                  for lo, hi in zip(DISTANCE_BINS_M[:-1], DISTANCE_BINS_M[1:])]
     out["static_by_surface"] = [(Surface(k).name.lower(), int((static & (kind == k)).sum()),
-                                 _share(removed[static & (kind == k)])) for k in np.unique(kind[static])]
+                                 _share(removed[static & (kind == k)]), _share(above[static & (kind == k)]))
+                                for k in np.unique(kind[static])]
     dyn = lab == PointLabel.DYNAMIC
     out["dynamic_by_range"] = [(lo, hi, int((dyn & (rng >= lo) & (rng < hi)).sum()),
                                 _share(removed[dyn & (rng >= lo) & (rng < hi)]))
@@ -90,14 +97,14 @@ def _pct(v: float | None) -> str:
 def table(b: dict, command: str) -> str:
     lines = [f"# Dynamic point removal against the truth\n\n`{command}`\n",
              "Frame to frame (eq. 4) alone, ground-truth poses.\n",
-             "| label | points | removed |", "|---|---|---|"]
-    lines += [f"| {name} | {n} | {_pct(s)} |" for name, (n, s) in b["labels"].items()]
+             "| label | points | removed | above the ground guard |", "|---|---|---|---|"]
+    lines += [f"| {name} | {n} | {_pct(s)} | {_pct(a)} |" for name, (n, s, a) in b["labels"].items()]
     lines += ["\nStatic points by their distance to the true surface:\n",
               "| distance [m] | points | removed |", "|---|---|---|"]
     lines += [f"| {lo:g}-{hi:g} | {n} | {_pct(s)} |" for lo, hi, n, s in b["static_by_distance"]]
-    lines += ["\nStatic points by the surface they lie nearest:\n", "| surface | points | removed |",
-              "|---|---|---|"]
-    lines += [f"| {name} | {n} | {_pct(s)} |" for name, n, s in b["static_by_surface"]]
+    lines += ["\nStatic points by the surface they lie nearest:\n",
+              "| surface | points | removed | above the ground guard |", "|---|---|---|---|"]
+    lines += [f"| {name} | {n} | {_pct(s)} | {_pct(a)} |" for name, n, s, a in b["static_by_surface"]]
     lines += ["\nDynamic points by range from the keyframe:\n", "| range [m] | points | removed |",
               "|---|---|---|"]
     lines += [f"| {lo:g}-{hi:g} | {n} | {_pct(s)} |" for lo, hi, n, s in b["dynamic_by_range"]]
@@ -122,8 +129,9 @@ def main(argv=None) -> None:
     if ds.gt_poses is None or getattr(ds, "world", None) is None:
         raise SystemExit(f"{a.config}: dynamic_removal.py needs the simulator (ground truth and world)")
     stop = min(a.stop, len(ds))
-    decided = decide(ds, cfg, a.start, stop)
-    publish(a.out, "dynamic_removal", table(breakdown(decided, ds.world), command_line()))
+    decided, heights = decide(ds, cfg, a.start, stop)
+    b = breakdown(decided, ds.world, heights, cfg.mapping.motion_filter.min_height_m)
+    publish(a.out, "dynamic_removal", table(b, command_line()))
 
 
 if __name__ == "__main__":

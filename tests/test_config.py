@@ -29,6 +29,12 @@ def test_unknown_key_is_named(tmp_path):
         load_config(_write(tmp_path, tree))
 
 
+def test_a_bad_ground_for_the_map_is_named(tmp_path):
+    for ground, key in (({"method": "lowest"}, "method"), ({"flat_m": -0.1}, "flat_m")):
+        with pytest.raises(ConfigError, match=rf"mapping\.ground\.{key}"):
+            load_config(_write(tmp_path, dict(MINIMAL, mapping={"ground": ground})))
+
+
 def test_wrong_type_is_named(tmp_path):
     tree = dict(MINIMAL, robots=[{"name": "r0", "start": "zero", "stop": 10}])
     with pytest.raises(ConfigError, match=r"robots\.0\.start"):

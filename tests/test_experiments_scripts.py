@@ -61,14 +61,21 @@ def test_dynamic_removal_on_a_tiny_input(tmp_path):
 
     cfg = load_config(_tiny_config(tmp_path), ["dataset.sim.realism=kitti"])
     ds = build_dataset(cfg.dataset)
-    decided = dynamic_removal.decide(ds, cfg, 0, 40)
-    b = dynamic_removal.breakdown(decided, ds.world)
+    decided, heights = dynamic_removal.decide(ds, cfg, 0, 40)
+    guard = cfg.mapping.motion_filter.min_height_m
+    b = dynamic_removal.breakdown(decided, ds.world, heights, guard)
     points = sum(len(k.cloud) for k in decided)
-    assert len(decided) > 3 and sum(n for n, _ in b["labels"].values()) == points  # every point, one label
+    assert len(decided) > 3 and sum(n for n, *_ in b["labels"].values()) == points  # every point, one label
     assert sum(r[2] for r in b["static_by_distance"]) == b["labels"]["static"][0]
     assert sum(r[1] for r in b["static_by_surface"]) == b["labels"]["static"][0]
     removed = np.concatenate([k.dynamic for k in decided])[np.concatenate([k.labels for k in decided]) == 0]
     assert b["labels"]["static"][1] == pytest.approx(removed.mean())  # read from the filter's own flags
+    # the guard: what lies under it is never removed, and the share above it is the heights'
+    h = np.concatenate([heights[k.id] for k in decided])
+    assert not np.concatenate([k.dynamic for k in decided])[h <= guard].any()
+    road = [r for r in b["static_by_surface"] if r[0] == "road"][0]
+    assert 0 <= road[3] < 0.05 and b["labels"]["static"][2] == pytest.approx((h > guard)[
+        np.concatenate([k.labels for k in decided]) == 0].mean())
     text = dynamic_removal.table(b, "cmd")
     assert "| static |" in text and "| 0-0.1 |" in text and "| road |" in text
 

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from dslam.grids.ground import GroundParams, height_over, local_ground
+from dslam.grids.ground import GroundMethod, GroundParams, ground_heights, height_over, local_ground
 from dslam.grids.heightgrid import GridParams, build_height_grid, height_above_ground
 
 P = GridParams(cell_m=1.0, size_x=60, size_y=60, max_rays=0)
@@ -86,3 +86,13 @@ def test_a_subsample_of_many_points_gives_the_same_ground():
 def test_bad_parameters_are_refused(bad):
     with pytest.raises(ValueError):
         GroundParams(**bad)
+
+
+def test_ground_heights_follow_the_method():
+    pts = _lattice(grade=0.06)
+    grid = build_height_grid(pts, np.zeros(3), P)
+    flat = ground_heights(pts, grid, pts)
+    lowest = ground_heights(pts, grid, pts, GroundParams(method=GroundMethod.LOWEST_RETURN))
+    assert np.array_equal(lowest, height_above_ground(grid, pts))
+    assert np.array_equal(flat, height_over(local_ground(pts, grid), grid, pts))
+    assert np.median(lowest) > np.median(flat) + 0.1

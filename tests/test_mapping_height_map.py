@@ -47,3 +47,21 @@ def test_cells_beside_an_obstacle_do_not_count_as_seen_free():
     row, col, inside = raster.cells(np.array([[100.0 - 10 + 4.5, 50.5, 0], [100.0 - 10 + 9.5, 50.5, 0]]))
     assert inside.all() and not r1_free[row[0], col[0]] and r1_free[row[1], col[1]]
     assert np.nanmax(raster.heights) == 3.0
+
+
+def test_a_wider_margin_keeps_a_peers_free_cells_farther_from_its_obstacles():
+    """r1 saw a wall along column 5 and everything else free; r0's point two cells from that wall is
+    cleared with a margin of one cell, kept with two (the robot map's default, for the frame transform's
+    error), and a point four cells away is cleared by both."""
+    from dslam.mapping.robot_map import MapConfig, RobotMap
+
+    wall = {(r, 5): 3.0 for r in range(20)}
+    free = [(r, c) for r in range(20) for c in range(0, 20) if c != 5]
+    pts = np.array([[7 - 10 + 0.5, 0.5, 0.5], [9 - 10 + 0.5, 0.5, 0.5]])  # columns 7 and 9
+    cleared = {}
+    for margin in (1, 2):
+        hm = GlobalHeightMap(wall_margin_cells=margin)
+        hm.add(("r1", 0), _grid(wall, free), np.eye(4))
+        cleared[margin] = cleared_by_others(hm.raster(), "r0", pts, np.ones(2, bool)).tolist()
+    assert cleared == {1: [True, True], 2: [False, True]}
+    assert RobotMap("r0", MapConfig()).heights.margin == MapConfig().free_margin_cells == 2

@@ -4,7 +4,7 @@ from dslam.comm.bus import Status
 from dslam.config.loader import validate
 from dslam.datasets.split import RobotRange, split
 from dslam.grids.heightgrid import HeightGrid
-from dslam.mapping.robot_map import NullMap, RobotMap, grid_columns
+from dslam.mapping.robot_map import MapConfig, NullMap, RobotMap, grid_columns
 from dslam.team import Team
 
 
@@ -55,3 +55,25 @@ def test_grid_columns_stand_on_the_assumed_ground():
     pts = grid_columns(HeightGrid(h, np.zeros((4, 4), bool), 1.0), 0.5, 1.73)
     assert np.allclose(pts[:, :2], [0.5, -0.5]) and np.isclose(pts[:, 2].max(), 2.0 - 1.73)
     assert np.isclose(pts[:, 2].min(), 0.5 - 1.73)
+
+
+def test_the_configured_ground_decides_which_points_the_motion_filter_may_call_dynamic():
+    """A 6 % slope and a box standing 0.25 m over it: over the flat-cells ground the slope's points are
+    held by the guard; over the lowest return in the window, part of the slope is tested too."""
+    from types import SimpleNamespace
+
+    from dslam.grids.heightgrid import GridParams, build_height_grid
+
+    g = np.arange(-20, 20, 0.25) + 0.125
+    X, Y = np.meshgrid(g, g)
+    slope = np.c_[X.ravel(), Y.ravel(), 0.06 * X.ravel() - 1.73]
+    grid = build_height_grid(slope, np.zeros(3), GridParams(max_rays=0))
+    tested = {}
+    for method in ("flat_cells", "lowest_return"):
+        cfg = MapConfig.model_validate({"ground": {"method": method}})
+        m = RobotMap("r0", cfg)
+        kf = SimpleNamespace(id=0, cloud=slope, frame_index=0, dynamic=None, labels=None)
+        m.on_keyframe(kf, grid, slope)
+        tested[method] = m.motion._pending[0].above_ground.mean()
+    assert tested["flat_cells"] == 0.0
+    assert tested["lowest_return"] > 0.2

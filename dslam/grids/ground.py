@@ -21,15 +21,23 @@ Frames and units: the keyframe frame (metres, z up), the grid's cell layout (cen
 
 from __future__ import annotations
 
+from enum import Enum
+
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 from scipy.ndimage import minimum_filter, uniform_filter
 
-from dslam.grids.heightgrid import HeightGrid
+from dslam.grids.heightgrid import HeightGrid, height_above_ground
+
+
+class GroundMethod(str, Enum):
+    FLAT_CELLS = "flat_cells"  # ground-like cells keep their own low height (this module)
+    LOWEST_RETURN = "lowest_return"  # the 2.5D grid's own ground, the lowest return in the window
 
 
 class GroundParams(BaseModel):
     model_config = ConfigDict(extra="forbid")
+    method: GroundMethod = GroundMethod.FLAT_CELLS
     window_cells: int = Field(7, ge=1, description="cells across the window a cell's ground is judged in")
     low_quantile: float = Field(0.05, ge=0, lt=0.5, description="a cell's low height: this quantile of its "
                                 "points' heights")
@@ -85,3 +93,12 @@ def height_over(ground: np.ndarray, grid: HeightGrid, points: np.ndarray) -> np.
     out = np.full(len(points), np.inf)
     out[inside] = points[inside, 2] - ground[iy[inside], ix[inside]]
     return out
+
+
+def ground_heights(points: np.ndarray, grid: HeightGrid, stacked: np.ndarray,
+                   params: GroundParams = GroundParams(), sensor_height_m: float = 1.73) -> np.ndarray:
+    """(N,) heights of ``points`` (keyframe frame) over the local ground by ``params.method``: of the
+    stacked cloud ``stacked`` the grid was built from, or the grid's own; +inf outside the grid."""
+    if params.method is GroundMethod.LOWEST_RETURN:
+        return height_above_ground(grid, points)
+    return height_over(local_ground(stacked, grid, params, sensor_height_m), grid, points)

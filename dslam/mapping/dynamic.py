@@ -8,8 +8,9 @@ drove by leaves points in space that the scans before and after it saw empty.
 
 Three guards keep static surfaces: (1) a surface newly visible, hidden from scan s by something nearer or
 outside its view, gives s no evidence at all, since unknown and nearer returns veto; (2) points near the
-ground (within ``min_height_m`` above the keyframe's local ground) are never called dynamic, since at
-grazing angles neighbouring beams of the ground legitimately return from much farther; (3) a scan whose
+ground (within ``min_height_m`` above the keyframe's local ground, :mod:`dslam.grids.ground`) are never
+called dynamic, since at grazing angles neighbouring beams of the ground legitimately return from much
+farther; (3) a scan whose
 return lies at the point (within the margin) saw its place occupied, and a point stays unless the scans
 that saw its place free outnumber ``occupied_weight`` times those (a leaf inside a tree crown: some beams
 pass its place through a gap, more return from around it).

@@ -14,7 +14,7 @@ import logging
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from dslam.grids.ground import GroundParams, height_over, local_ground
+from dslam.grids.ground import GroundParams, ground_heights
 from dslam.grids.heightgrid import HeightGrid
 from dslam.mapping.dynamic import MotionFilter, MotionFilterParams
 from dslam.mapping.global_map import GlobalMap, GlobalMapParams
@@ -38,6 +38,10 @@ class MapConfig(BaseModel):
     clear_above_m: float = Field(0.6, ge=0)
     clear_below_m: float = Field(2.5, gt=0)
     height_cell_m: float = Field(1.0, gt=0)
+    # Eq. 5 never trusts a peer's free cell within this many cells of an obstacle in that peer's own grid:
+    # a wall's cell is half seen, and the peer's grid lands in this robot's shared frame only as well as
+    # the frame transform between them is known (1.1-1.2 m off on the demo, see docs/map.md).
+    free_margin_cells: int = Field(2, ge=0)
     sensor_height_m: float = Field(1.73, gt=0,
                                    description="ground below a peer keyframe's origin, for columns")
 
@@ -60,7 +64,7 @@ class RobotMap:
         self.name, self.cfg = name, cfg
         self.motion = MotionFilter(cfg.motion_filter)
         self.points = GlobalMap(cfg.points)
-        self.heights = GlobalHeightMap(cfg.height_cell_m)
+        self.heights = GlobalHeightMap(cfg.height_cell_m, wall_margin_cells=cfg.free_margin_cells)
         self._may_clear: dict[int, np.ndarray] = {}
         self._heights: dict[int, np.ndarray] = {}  # own keyframe points' heights above ground
         self._peer_poses: dict[tuple[str, int], np.ndarray] = {}  # peer keyframe poses, peer odometry frame
@@ -76,16 +80,12 @@ class RobotMap:
         """An own keyframe, with its 2.5D grid and the stacked cloud (keyframe frame) it was built from:
         its points' heights over the local ground (:mod:`dslam.grids.ground`) guard both removal rules."""
         self.heights.add((self.name, kf.id), grid)
-        h = self._heights[kf.id] = self.heights_of(kf.cloud, grid, stacked)
+        h = self._heights[kf.id] = ground_heights(kf.cloud, grid, stacked, self.cfg.ground,
+                                                  self.cfg.sensor_height_m)
         if self.cfg.motion_filter.enabled:
             self.motion.add_keyframe(kf, h)
         else:
             self._add_own(kf)
-
-    def heights_of(self, points: np.ndarray, grid: HeightGrid, stacked: np.ndarray) -> np.ndarray:
-        """(N,) heights of ``points`` (keyframe frame) over the local ground of ``stacked``."""
-        ground = local_ground(stacked, grid, self.cfg.ground, self.cfg.sensor_height_m)
-        return height_over(ground, grid, points)
 
     def on_peer_submap(self, peer: str, kf_id: int, grid: HeightGrid, T_odom_peer: np.ndarray) -> None:
         """A peer's submap, whenever it arrives (after an outage too): it joins both maps."""
