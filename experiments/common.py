@@ -30,7 +30,9 @@ RUNS = ROOT / "results" / "experiments"
 #    (phase.masked_ncc): loops move by millimetres (issue 19).
 # 10: a pair of two robots' keyframes verified once, by the newer one's robot, which sends the loop
 #     (loops.verify: newer, issue 19); queries are recorded both ways, in a new format.
-CACHE_EPOCH = 10
+# 11: the map's ground guards over the flat-cells ground (mapping.ground, min_height_m 0.2) and eq. 5's
+#     2-cell margin around a peer's obstacles (mapping.free_margin_cells, issue 15).
+CACHE_EPOCH = 11
 
 
 @dataclass

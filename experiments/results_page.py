@@ -35,6 +35,8 @@ EXPERIMENTS = [  # (results file, what it reproduces, command)
     ("presets.md", "the demo under realism: ideal and kitti, side by side", ["experiments/presets.py"]),
     ("dynamic_removal.md", "which points dynamic point removal takes, against the simulator's truth",
      ["experiments/dynamic_removal.py"]),
+    ("eq5_margin.md", "what eq. 5 removes from the demo's map, and with a wider margin around obstacles",
+     ["experiments/eq5_margin.py", "--run", "results"]),
     ("scaling.md", "teams of 1, 2, 4 and 8 robots on one procedural city", ["experiments/scaling.py"]),
     ("loop_noise.md", "the loop factors' noise from measured residuals", ["experiments/loop_noise.py"]),
     ("bench_merge_cli.md", "dslam merge-grids as a whole command on a 540 x 540 pair",

@@ -1,0 +1,68 @@
+import json
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
+
+import eq5_margin  # noqa: E402
+
+from dslam.cli.main import app  # noqa: E402
+from dslam.core.frame import PointLabel  # noqa: E402
+from dslam.grids.heightgrid import HeightGrid  # noqa: E402
+from dslam.mapping.global_map import Anchor  # noqa: E402
+from dslam.mapping.robot_map import CROSS_ROBOT, MOTION  # noqa: E402
+from dslam.results.store import read_run  # noqa: E402
+from tests.test_cli import _tiny_config  # noqa: E402
+
+
+def _robot():
+    """r0's one keyframe: a point 2 cells from r1's wall (column 5) and one 4 cells away, both static and
+    both cleared by eq. 5 at a margin of one cell, as a run would have flagged them."""
+    h = np.zeros((20, 20), np.float32)
+    h[:, 5] = 3.0
+    free = np.ones((20, 20), bool)
+    free[:, 5] = False
+    peer = HeightGrid(h, free, 1.0)
+    a = Anchor.of_points(np.array([[7 - 10 + 0.5, 0.5, 1.0], [9 - 10 + 0.5, 0.5, 1.0]]),
+                         np.full(2, PointLabel.STATIC))
+    a.place(np.eye(4))
+    a.reasons = {MOTION: np.zeros(2, bool), CROSS_ROBOT: np.ones(2, bool)}
+    b = Anchor.of_points(np.zeros((1, 3)))
+    b.place(np.eye(4))
+    return SimpleNamespace(name="r0", map=SimpleNamespace(anchors={("r0", 0): a, ("r1", 0): b}),
+                           loops=SimpleNamespace(own_grids={}, peer_grids={"r1": {0: peer}}))
+
+
+def test_a_wider_margin_keeps_the_flags_only_of_points_still_in_a_peers_free_cell():
+    r = _robot()
+    by = {m: eq5_margin.with_margin(r, m)["with_multi_robot"]["static_removed"] for m in (1, 2, 4)}
+    assert by == {1: 1.0, 2: 0.5, 4: 0.0}
+    assert r.map.anchors[("r0", 0)].reasons[CROSS_ROBOT].all()  # the run's own flags untouched
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("eq5")
+    out = tmp / "out"
+    r = CliRunner().invoke(app, ["run", str(_tiny_config(tmp)), "--out", str(out),
+                                 "--set", "mapping.free_margin_cells=1"])
+    assert r.exit_code == 0, r.output
+    return out
+
+
+def test_the_runs_own_margin_gives_the_runs_own_figures(tiny_run, tmp_path):
+    run = read_run(tiny_run)
+    summary = json.loads((tiny_run / "summary.json").read_text())["map"]
+    assert eq5_margin.run_margin(tiny_run) == 1
+    for r in run.robots.values():
+        assert eq5_margin.with_margin(r, 1) == summary[r.name]["dynamic"]
+    eq5_margin.main(["--run", str(tiny_run), "--margins", "2", "--out", str(tmp_path)])
+    text = (tmp_path / "eq5_margin.md").read_text()
+    assert "| r0 | 2 | with eq. 5 |" in text and "that eq. 5 alone removed (margin 1)" in text
+    with pytest.raises(SystemExit, match="only wider margins"):
+        eq5_margin.main(["--run", str(tiny_run), "--margins", "0", "--out", str(tmp_path)])
