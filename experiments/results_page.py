@@ -136,7 +136,16 @@ m): their places are seen free only from nearer, seconds later, so points beyond
 against the scans up to 40 frames away (every fourth; `motion_filter.far_m`). Here that gives 0.85 %
 and 93.3 % (0.88 % and 89.2 % on frames 100-400), and on the demo's map (5e24378) 90.8 / 92.3 % of the
 dynamic points and 1.12 / 1.00 % of the static ones removed, with the same loops and trajectories
-([docs/map.md](../docs/map.md)). What escapes now is mostly near, where passing cars touch parked ones.
+([docs/map.md](../docs/map.md)). What escaped then was mostly near, where passing cars touch parked ones,
+and where the ground guard did not hold: the ground under a point was the lowest return within 7 m,
+which lies below the road on a slope or past a kerb, so on frames 100-400 two fifths of the road's
+points stood above the 0.3 m guard and joined the passing cars' clusters. Over a ground of flat cells
+(`mapping.ground`, the guard at 0.2 m) the filter removes 0.83 % and 93.6 % here and 0.94 % and 91.0 %
+on frames 100-400. Eq. 5 then cleared mostly building walls, parked cars and hedges, where a peer's free
+street lands a metre onto them ([eq5_margin.md](#eq5_marginmd)); it now keeps two cells from the
+peer's obstacles. The demo's map at 2149495: 90.8 / 92.7 % of the dynamic points and 1.01 / 0.92 % of
+the static ones removed with eq. 5 (0.98 / 0.90 % frame to frame), against 90.5 / 92.4 % and 1.15 /
+1.02 % before, with the same loops and trajectories.
 
 [Repeatability](#repeatabilitymd) is now on `kitti`: 12 robot runs, mean joint ATE 0.475 m, variance
 0.042, 95 % CI [0.345, 0.605], beside the paper's 0.550 m [0.440, 0.660] on real KITTI-08; under

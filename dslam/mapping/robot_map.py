@@ -32,15 +32,16 @@ class MapConfig(BaseModel):
     motion_filter: MotionFilterParams = MotionFilterParams()
     ground: GroundParams = GroundParams()
     cross_robot: bool = Field(True, description="eq. 5: clear points where another robot saw free space")
-    # Eq. 5 clears points between these heights above the local ground. The ground under a point is the
-    # lowest return within a few cells, so kerbs, verges and slopes put ground points up to half a metre
-    # "above" it (measured: the static points eq. 5 wrongly cleared sat at 0.31-0.52 m).
+    # Eq. 5 clears points between these heights above the local ground (``ground``). Over the lowest
+    # return in the window, kerbs, verges and slopes put ground points up to half a metre "above" it (the
+    # static points eq. 5 then wrongly cleared sat at 0.31-0.52 m); over flat cells 0.4 or 0.3 m would do,
+    # but buys little (docs/map.md).
     clear_above_m: float = Field(0.6, ge=0)
     clear_below_m: float = Field(2.5, gt=0)
     height_cell_m: float = Field(1.0, gt=0)
     # Eq. 5 never trusts a peer's free cell within this many cells of an obstacle in that peer's own grid:
     # a wall's cell is half seen, and the peer's grid lands in this robot's shared frame only as well as
-    # the frame transform between them is known (1.1-1.2 m off on the demo, see docs/map.md).
+    # the two robots' poses are known relative to each other (a metre or so on the demo, docs/map.md).
     free_margin_cells: int = Field(2, ge=0)
     sensor_height_m: float = Field(1.73, gt=0,
                                    description="ground below a peer keyframe's origin, for columns")
