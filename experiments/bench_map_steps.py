@@ -70,7 +70,13 @@ def time_steps(cache: Path, config: Path, overrides: list[str]) -> dict:
     from dslam.core.parallel import threads
     from dslam.frontend.keyframes import KeyframeSelector
     from dslam.frontend.submaps import height_grid
-    from dslam.grids.heightgrid import height_above_ground
+    try:  # the map's ground since issue 15's flat cells; a tree before them: the grid's own
+        from dslam.grids.ground import ground_heights
+    except ImportError:
+        from dslam.grids.heightgrid import height_above_ground
+
+        def ground_heights(points, grid, stacked, params):
+            return height_above_ground(grid, points)
     from dslam.mapping.dynamic import MotionFilter
 
     cfg = load_config(config, overrides)
@@ -90,10 +96,11 @@ def time_steps(cache: Path, config: Path, overrides: list[str]) -> dict:
             seconds["voxel filter"] += t2 - t1
             if kf is None:
                 continue
-            grid, _ = height_grid(selector.keyframes, cfg.grid)
+            grid, stacked = height_grid(selector.keyframes, cfg.grid)
+            heights = ground_heights(kf.cloud, grid, stacked, getattr(cfg.mapping, "ground", None))
             seconds["grids"] += time.perf_counter() - t2
             grids.append(grid)
-            motion.add_keyframe(kf, height_above_ground(grid, kf.cloud))
+            motion.add_keyframe(kf, heights)
         t0 = time.perf_counter()
         decided += motion.finish()
         seconds["motion filter"] += time.perf_counter() - t0

@@ -35,14 +35,19 @@ HEIGHT_BINS_M = (-np.inf, 0.6, 1.0, 1.5, 2.0, 2.5, np.inf)
 
 def run_margin(folder: Path) -> int:
     """The margin the run used: its config's, or 1 (the fixed margin before ``free_margin_cells``)."""
+    return int(_mapping(folder).get("free_margin_cells", 1))
+
+
+def _mapping(folder: Path) -> dict:
     tree = yaml.safe_load((folder / "config.yaml").read_text()) or {}
-    return int((tree.get("mapping") or {}).get("free_margin_cells", 1))
+    return tree.get("mapping") or {}
 
 
-def with_margin(r, margin: int) -> dict:
-    """Robot result ``r``'s anchors with eq. 5's flags as a height map of ``margin`` cells gives them
-    (only flags the run set can stay), and :func:`dynamic_removal` of that map."""
-    hm = GlobalHeightMap(MapConfig().height_cell_m, wall_margin_cells=margin)
+def with_margin(r, margin: int, cell_m: float = MapConfig().height_cell_m) -> dict:
+    """Robot result ``r``'s anchors with eq. 5's flags as a height map of ``margin`` cells (of ``cell_m``,
+    the run's) gives them (only flags the run set can stay), and :func:`dynamic_removal` of that map.
+    A peer's grids are placed by its anchors in the point map, there with ``points.peer_columns``."""
+    hm = GlobalHeightMap(cell_m, wall_margin_cells=margin)
     grids = {(r.name, k): g for k, g in r.loops.own_grids.items()}
     grids.update({(p, k): g for p, gs in r.loops.peer_grids.items() for k, g in gs.items()})
     for key, a in r.map.anchors.items():
@@ -136,7 +141,11 @@ def main(argv=None) -> None:
     robots = [r for r in run.robots.values() if r.map is not None and r.loops is not None]
     if not robots:
         raise SystemExit(f"{a.run}: no robot with a map and its grids")
-    rows = {r.name: {m: with_margin(r, m) for m in [base, *a.margins]} for r in robots}
+    if not (_mapping(a.run).get("points") or {}).get("peer_columns", True):
+        raise SystemExit(f"{a.run}: ran with mapping.points.peer_columns false: its peers' grids have no "
+                         "anchors to be placed by")
+    cell_m = float(_mapping(a.run).get("height_cell_m", MapConfig().height_cell_m))
+    rows = {r.name: {m: with_margin(r, m, cell_m) for m in [base, *a.margins]} for r in robots}
     wrong = {}
     world = _world(a.run)
     if world is not None:

@@ -137,7 +137,7 @@ against the scans up to 40 frames away (every fourth; `motion_filter.far_m`). He
 and 93.3 % (0.88 % and 89.2 % on frames 100-400), and on the demo's map (5e24378) 90.8 / 92.3 % of the
 dynamic points and 1.12 / 1.00 % of the static ones removed, with the same loops and trajectories
 ([docs/map.md](../docs/map.md)). What escaped then was mostly near, where passing cars touch parked ones,
-and where the ground guard did not hold: the ground under a point was the lowest return within 7 m,
+and where the ground guard did not hold: the ground under a point was the lowest return within 3 m,
 which lies below the road on a slope or past a kerb, so on frames 100-400 two fifths of the road's
 points stood above the 0.3 m guard and joined the passing cars' clusters. Over a ground of flat cells
 (`mapping.ground`, the guard at 0.2 m) the filter removes 0.83 % and 93.6 % here and 0.94 % and 91.0 %

@@ -22,16 +22,18 @@ from tests.test_cli import _tiny_config  # noqa: E402
 
 def _robot():
     """r0's one keyframe: a point 2 cells from r1's wall (column 5) and one 4 cells away, both static and
-    both cleared by eq. 5 at a margin of one cell, as a run would have flagged them."""
+    both cleared by eq. 5 at a margin of one cell, as a run would have flagged them; and a third, 6 cells
+    away, that the run kept (say it lay under the clearing's height band)."""
     h = np.zeros((20, 20), np.float32)
     h[:, 5] = 3.0
     free = np.ones((20, 20), bool)
     free[:, 5] = False
     peer = HeightGrid(h, free, 1.0)
-    a = Anchor.of_points(np.array([[7 - 10 + 0.5, 0.5, 1.0], [9 - 10 + 0.5, 0.5, 1.0]]),
-                         np.full(2, PointLabel.STATIC))
+    columns = np.array([7, 9, 11])
+    a = Anchor.of_points(np.c_[columns - 10 + 0.5, np.full(3, 0.5), [1.0, 1.0, 0.1]],
+                         np.full(3, PointLabel.STATIC))
     a.place(np.eye(4))
-    a.reasons = {MOTION: np.zeros(2, bool), CROSS_ROBOT: np.ones(2, bool)}
+    a.reasons = {MOTION: np.zeros(3, bool), CROSS_ROBOT: np.array([True, True, False])}
     b = Anchor.of_points(np.zeros((1, 3)))
     b.place(np.eye(4))
     return SimpleNamespace(name="r0", map=SimpleNamespace(anchors={("r0", 0): a, ("r1", 0): b}),
@@ -41,8 +43,8 @@ def _robot():
 def test_a_wider_margin_keeps_the_flags_only_of_points_still_in_a_peers_free_cell():
     r = _robot()
     by = {m: eq5_margin.with_margin(r, m)["with_multi_robot"]["static_removed"] for m in (1, 2, 4)}
-    assert by == {1: 1.0, 2: 0.5, 4: 0.0}
-    assert r.map.anchors[("r0", 0)].reasons[CROSS_ROBOT].all()  # the run's own flags untouched
+    assert by == pytest.approx({1: 2 / 3, 2: 1 / 3, 4: 0.0})  # the kept point never joins
+    assert r.map.anchors[("r0", 0)].reasons[CROSS_ROBOT].tolist() == [True, True, False]  # run's untouched
 
 
 @pytest.fixture(scope="module")
@@ -56,6 +58,8 @@ def tiny_run(tmp_path_factory):
 
 
 def test_the_runs_own_margin_gives_the_runs_own_figures(tiny_run, tmp_path):
+    """The plumbing on a finished run: its margin read back, its figures replayed, the table written. (The
+    tiny run's eq. 5 clears nothing; the replay's rule is the synthetic test's above.)"""
     run = read_run(tiny_run)
     summary = json.loads((tiny_run / "summary.json").read_text())["map"]
     assert eq5_margin.run_margin(tiny_run) == 1

@@ -50,12 +50,19 @@ def test_the_side_of_a_car_is_not_ground_and_keeps_its_height():
 
 
 def test_a_few_returns_below_the_surface_do_not_pull_the_ground_down():
-    pts = _lattice()
+    """100 returns a cell, 3 of each cell's 0.5 m below the surface (under the 5 % quantile): the ground
+    stays on the surface; with the lowest return (quantile 0) every cell would sink with its strays."""
+    pts = _lattice(step=0.1, half=15.0)
     rng = np.random.default_rng(0)
-    stray = pts[rng.choice(len(pts), 30, replace=False)] - [0, 0, 0.5]  # one a cell or fewer, 0.5 m low
-    grid = build_height_grid(np.vstack([pts, stray]), np.zeros(3), P)
-    h = height_over(local_ground(np.vstack([pts, stray]), grid), grid, pts)
+    cell = np.floor(pts[:, :2]).astype(int)
+    _, first = np.unique(cell, axis=0, return_index=True)
+    stray = np.vstack([pts[first + k] for k in (0, 1, 2)]) - [0, 0, 0.5]
+    cloud = np.vstack([pts, stray])[rng.permutation(len(pts) + len(stray))]
+    grid = build_height_grid(cloud, np.zeros(3), P)
+    h = height_over(local_ground(cloud, grid), grid, pts)
     assert np.percentile(np.abs(h), 99) < 0.02
+    lowest = height_over(local_ground(cloud, grid, GroundParams(low_quantile=0.0)), grid, pts)
+    assert np.median(lowest) > 0.4
 
 
 def test_a_kerb_and_the_verge_behind_it_are_their_own_ground():

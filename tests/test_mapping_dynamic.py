@@ -43,12 +43,19 @@ def test_the_points_of_a_car_without_evidence_of_their_own_go_with_the_car():
     """The car's roof seen from 25-45 m has sky behind it, and beams without a return are no evidence of
     free space (range_image.no_return_m: null): alone, those roof points stay (90 % of the car removed);
     the cluster they touch is mostly dynamic, so they go with it."""
-    alone = _drive(params=MotionFilterParams(cluster_m=None))
+    alone, with_clusters = _drive(params=MotionFilterParams(cluster_m=None)), _drive()
     lab = np.concatenate([k.labels for k in alone])
     dyn = np.concatenate([k.dynamic for k in alone])
-    clustered = np.concatenate([k.dynamic for k in _drive()])
+    clustered = np.concatenate([k.dynamic for k in with_clusters])
     assert dyn[lab == 1].mean() < 0.93 and clustered[lab == 1].mean() > dyn[lab == 1].mean() + 0.05
-    assert clustered[lab == 0].sum() == dyn[lab == 0].sum()  # no static point more
+    # No static surface loses a point more. The few static points the clusters add are keyframe voxels
+    # (0.5 m) straddling the car's underside and the road, labelled by their first point: each lies
+    # within a voxel of the car's box at that frame (centre x 45 - 1.5 i, y 4, bottom 0.23 m up).
+    for a, c in zip(alone, with_clusters):
+        extra = c.cloud[(c.labels == 0) & c.dynamic & ~a.dynamic] + c.T_odom_lidar[:3, 3]
+        near_car = ((np.abs(extra[:, 0] - (45 - 1.5 * c.frame_index)) < 2.25 + 0.5)
+                    & (np.abs(extra[:, 1] - 4.0) < 1.0 + 0.5) & (extra[:, 2] < -1.5 + 0.5))
+        assert near_car.all(), extra[~near_car]
 
 
 def test_a_newly_visible_wall_is_not_called_dynamic():

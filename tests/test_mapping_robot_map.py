@@ -58,8 +58,8 @@ def test_grid_columns_stand_on_the_assumed_ground():
 
 
 def test_the_configured_ground_decides_which_points_the_motion_filter_may_call_dynamic():
-    """A 6 % slope and a box standing 0.25 m over it: over the flat-cells ground the slope's points are
-    held by the guard; over the lowest return in the window, part of the slope is tested too."""
+    """A 6 % slope: over the flat-cells ground its points are all held by the guard; over the lowest
+    return in the window, part of the slope is tested too."""
     from types import SimpleNamespace
 
     from dslam.grids.heightgrid import GridParams, build_height_grid

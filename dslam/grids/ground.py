@@ -7,12 +7,13 @@ Under ``realism: kitti`` on simulated KITTI-08 it put the road's own points (wit
 surface) a median 0.16 m (frames 1000-1300) and 0.28 m (100-400) above "the ground", 2 % and 40 % of
 them above the 0.3 m guard: there the guard did not hold, and the road joined the passing cars' clusters.
 
-Here each cell is judged on its own points first. A cell is *ground-like* when its low points (the
-``low_quantile`` of its heights, robust to the odd return below the surface) lie within ``step_m`` of
-the lowest cell around it and the cell is flat (its ``1 - low_quantile`` height within ``flat_m`` of the
-low one): a cell of road, verge or driveway, not the side of a car or a hedge. A ground-like cell's
-ground is its own low height. Any other cell takes the mean of the ground-like cells in the window (the
-road around a car), and a window without any falls back to its lowest return, as the grid does. On the
+Here each cell is judged on its own points first. A cell is *ground-like* when its low height (the
+``low_quantile`` of its heights: robust to the odd return below the surface in a cell of 21 points or
+more, its lowest return in a sparser one) lies within ``step_m`` of the lowest cell in the window around
+it and the cell is flat (its ``1 - low_quantile`` height within ``flat_m`` of the low one): a cell of
+road, verge or driveway, not the side of a car or a hedge. A ground-like cell's ground is its own low
+height. Any other cell takes the mean of the ground-like cells in the window (the road around a car),
+and a window without any takes the lowest cell's low height, as the grid takes its lowest return. On the
 same frames this leaves 0.0 % of the road's points and 1.2-1.7 % of the verge's above 0.3 m, with the
 road's points a median 0.03-0.04 m above the ground.
 
@@ -48,8 +49,9 @@ class GroundParams(BaseModel):
 
 
 def _cell_quantiles(flat: np.ndarray, z: np.ndarray, n_cells: int, q: float) -> tuple[np.ndarray, np.ndarray]:
-    """(low, high) per cell: the ``q`` and ``1 - q`` quantiles (nearest rank) of the heights ``z`` of the
-    points in each flat cell index; +inf / -inf in empty cells."""
+    """(low, high) per cell: the ``q`` and ``1 - q`` quantiles of the heights ``z`` of the points in each
+    flat cell index (the ranks floor(q (n - 1)) and n - 1 minus it: numpy's "lower" and "higher"
+    methods); +inf / -inf in empty cells. Heights must be finite."""
     z0 = float(z.min())
     order = np.argsort(flat * (float(z.max()) - z0 + 1.0) + (z - z0))  # by cell, then height: one sort key
     flat, z = flat[order], z[order]
@@ -70,6 +72,7 @@ def local_ground(points: np.ndarray, grid: HeightGrid, params: GroundParams = Gr
     ny, nx = grid.shape
     step = max(1, -(-len(points) // params.max_points))
     pts = np.asarray(points, float)[::step]
+    pts = pts[np.isfinite(pts).all(axis=1)]  # a NaN height would scramble the sort by cell and height
     ix, iy, inside = grid.cell_of(pts[:, :2]) if len(pts) else (None, None, np.zeros(0, bool))
     if not inside.any():
         return np.full((ny, nx), -sensor_height_m)

@@ -121,7 +121,7 @@ class MotionFilter:
 
     def add_keyframe(self, kf, heights: np.ndarray | None) -> None:
         """A keyframe, with its points' heights above the local ground (None: no ground known, every point
-        may be called dynamic; see :func:`dslam.grids.heightgrid.height_above_ground`)."""
+        may be called dynamic; see :func:`dslam.grids.ground.ground_heights`)."""
         above = heights > self.p.min_height_m if heights is not None else np.ones(len(kf.cloud), bool)
         self._pending.append(_Pending(kf, above))
 

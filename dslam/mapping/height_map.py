@@ -10,8 +10,9 @@ Eq. 5: a point survives only if every robot that surveyed its place saw it occup
 So a point recorded by one robot is cleared where another robot saw the place free. Only cells the other
 robot *observed* empty count (ground returns and nothing above ``free_height_m``): a cell that a ray only
 crossed, at up to 2 m over the ground, says nothing of a low bush under the ray or a canopy over it, and
-the receiver can tell the two apart, since crossed-only cells carry no height. Cells next to an obstacle
-in the observing robot's own grid never count either (a wall's cell half seen), points near the ground
+the receiver can tell the two apart, since crossed-only cells carry no height. Cells within
+``wall_margin_cells`` steps (4-neighbour) of an obstacle in the observing robot's own grid never count
+either (a wall's cell half seen; the robot map sets ``mapping.free_margin_cells``), points near the ground
 are never cleared, nor points higher than ``clear_below_m`` (an empty road seen from a car says little
 about the tree crown over it).
 """
