@@ -77,18 +77,23 @@ runs they name. The sections under [Experiments](#experiments) are generated.
 
 Since issue 15 `make demo` runs on `realism: kitti`: the HDL-64E's effects and Karlsruhe's suburb
 ([docs/datasets.md](../docs/datasets.md)). [presets.md](#presetsmd) sets the two presets side by side,
-from one run of each (`python experiments/presets.py`, at commit 7014ad5). Since issue 16 each robot also
-closes loops along its own path, the sliding window runs a global pass when a loop reaches outside it,
-and the loop noise comes from measured residuals ([loop_noise.md](#loop_noisemd)). Under `kitti`, the
-drift after the back end is 0.37 / 0.67 % (r0 / r1; KISS-ICP on the real 08 scans: 0.82 %). The ATE in
-each robot's own frame is 1.09 / 1.81 m against odometry's 1.44 / 2.60 m (0.76x / 0.69x); the joint ATE
-is 3.13 / 2.60 m against 3.48 / 3.34 m for odometry placed with the same frame transform (0.90x /
-0.78x; issue 16's goal: 0.7x / 0.9x), beside the paper's 3.0 / 3.98 m on real KITTI-08 (before issue 16:
-3.77 / 3.36 m). There are 59 loops between the robots and 12 along their own paths (recall@1 0.76 on
-17 queries), none false. Online recall@1 between robots falls from 0.98 to 0.82 (44 queries; the goal is
-0.8). Offline recall@1 falls from 0.77 to 0.45 for RING and from 0.72 to 0.34 for Scan Context: parked
-cars change between visits, and hedges and canopies return differently on every scan. PCM rejects all 18
-injected outliers between robots and all 4 among own loops, and keeps every true loop.
+from one run of each (`python experiments/presets.py`, at commit 9c538aa; its `kitti` run is `make
+demo`'s, the same to the last digit). Since issue 16 each robot also closes loops along its own path,
+the sliding window runs a global pass when a loop reaches outside it, and the loop noise comes from
+measured residuals ([loop_noise.md](#loop_noisemd)); since issue 19 each pair of two robots' keyframes is
+verified once, by one robot. Under `kitti`, the drift after the back end is 0.37 / 0.68 % (r0 / r1;
+KISS-ICP on the real 08 scans: 0.82 %). The ATE in each robot's own frame is 1.12 / 1.89 m against
+odometry's 1.49 / 2.77 m (0.75x / 0.68x); the joint ATE is 3.53 / 2.78 m against 3.79 / 3.48 m for
+odometry placed with the same frame transform (0.93x / 0.80x; issue 16's goal: 0.7x / 0.9x), 3.09 m over
+both (odometry 3.60 m), beside the paper's 3.0 / 3.98 m on real KITTI-08 (at 7014ad5, before issue 19:
+3.13 / 2.60 m). There are 70 loops between the robots and 14 along their own paths (recall@1 0.61 on 18
+queries), none false. Online recall@1 between robots falls from 0.98 to 0.80 (0.795 on 44 queries; the
+goal is 0.8). Offline recall@1 falls from 0.75 to 0.46 for RING and from 0.75 to 0.39 for Scan Context:
+parked cars change between visits, and hedges and canopies return differently on every scan. PCM
+rejects all 20 injected outliers between robots and all 4 among own loops, and keeps every true loop.
+Under `ideal` the joint ATE is 0.98 / 0.45 m, 0.70 m over both (odometry placed alike: 1.00 / 0.53 m,
+0.74 m), against 0.61 / 0.43 m at 7014ad5: r0's figure got worse between those commits, under both
+presets, and I have not yet measured which change did it.
 
 Three robots (`dslam run configs/kitti08_3robots.yaml --out results/kitti08_3robots --set
 odometry.registration.max_num_threads=1`, at commit 7014ad5): r2 meets only r1, yet all three are in the
