@@ -92,8 +92,16 @@ goal is 0.8). Offline recall@1 falls from 0.75 to 0.46 for RING and from 0.75 to
 parked cars change between visits, and hedges and canopies return differently on every scan. PCM
 rejects all 20 injected outliers between robots and all 4 among own loops, and keeps every true loop.
 Under `ideal` the joint ATE is 0.98 / 0.45 m, 0.70 m over both (odometry placed alike: 1.00 / 0.53 m,
-0.74 m), against 0.61 / 0.43 m at 7014ad5: r0's figure got worse between those commits, under both
-presets, and I have not yet measured which change did it.
+0.74 m), against 0.61 / 0.43 m at 7014ad5. The change that did it is issue 19's pair verified once
+(`loops.verify: newer`): with each robot verifying every pair itself (`dslam run
+configs/kitti08_2robots.yaml --set dataset.sim.realism=ideal --set loops.verify=both`, at 9c538aa) it is
+0.63 / 0.43 m, 0.51 m over both (odometry placed alike 0.56 / 0.41 m, 0.47 m), with 84 loops between the
+robots. Under `kitti` the same switch moved the team's figure by 0.9 %, within the spread over the loops a
+run happens to hold ([joint_spread.md](#joint_spreadmd)). Under `ideal` it moves it by 36 %, and the
+spreads part: 0.61-0.77 m against 0.49-0.55 m (p10-p90 over 40 draws of 80 % of the loops;
+`experiments/results/joint_spread_ideal/joint_spread.md`, from `python experiments/joint_spread.py --run
+IDEAL_NEWER --run IDEAL_BOTH`). Issue 19 counted its errors met on the `kitti` figure; on `ideal` they
+are not.
 
 Three robots (`dslam run configs/kitti08_3robots.yaml --out results/kitti08_3robots --set
 odometry.registration.max_num_threads=1`, at commit 7014ad5): r2 meets only r1, yet all three are in the
