@@ -3,9 +3,9 @@
 The 2.5D grid's own ground (:func:`dslam.grids.heightgrid.build_height_grid`) is the lowest return
 within ``ground_window_cells`` around each cell: cheap, and never above the ground. But it is lower than
 the ground wherever the window reaches lower: down a slope, over a kerb, into a verge below the road.
-Under ``realism: kitti`` on simulated KITTI-08 it put the road's own points (within 0.1 m of the true
-surface) a median 0.16 m (frames 1000-1300) and 0.28 m (100-400) above "the ground", 2 % and 40 % of
-them above the 0.3 m guard: there the guard did not hold, and the road joined the passing cars' clusters.
+Under ``realism: kitti`` on simulated KITTI-08 it put 2.3 % (frames 1000-1300) and 40.6 % (100-400, a
+hillside) of the road's points above the 0.3 m guard, and 51 % and 62 % of the verge's: there the guard
+did not hold, and the road joined the passing cars' clusters.
 
 Here each cell is judged on its own points first. A cell is *ground-like* when its low height (the
 ``low_quantile`` of its heights: robust to the odd return below the surface in a cell of 21 points or
@@ -14,8 +14,8 @@ it and the cell is flat (its ``1 - low_quantile`` height within ``flat_m`` of th
 road, verge or driveway, not the side of a car or a hedge. A ground-like cell's ground is its own low
 height. Any other cell takes the mean of the ground-like cells in the window (the road around a car),
 and a window without any takes the lowest cell's low height, as the grid takes its lowest return. On the
-same frames this leaves 0.0 % of the road's points and 1.2-1.7 % of the verge's above 0.3 m, with the
-road's points a median 0.03-0.04 m above the ground.
+same frames 0.3 % and 0.9 % of the road's points and 9 % and 11 % of the verge's lie above the map's
+0.2 m guard (``experiments/dynamic_removal.py``'s last column; docs/map.md).
 
 Frames and units: the keyframe frame (metres, z up), the grid's cell layout (centred on the origin).
 """

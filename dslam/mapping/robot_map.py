@@ -40,9 +40,9 @@ class MapConfig(BaseModel):
     clear_below_m: float = Field(2.5, gt=0)
     height_cell_m: float = Field(1.0, gt=0)
     # Eq. 5 never trusts a peer's free cell within this many steps (4-neighbour) of an obstacle in that
-    # peer's own grid:
-    # a wall's cell is half seen, and the peer's grid lands in this robot's shared frame only as well as
-    # the two robots' poses are known relative to each other (a metre or so on the demo, docs/map.md).
+    # peer's own grid: a wall's cell is half seen, and the peer's grid lands in this robot's shared frame
+    # only as well as the two robots' poses are known relative to each other (a metre or so on the demo,
+    # docs/map.md).
     free_margin_cells: int = Field(2, ge=0)
     sensor_height_m: float = Field(1.73, gt=0,
                                    description="ground below a peer keyframe's origin, for columns")
