@@ -56,20 +56,15 @@ def breakdown(decided: list, world, heights: dict, guard_m: float) -> dict:
     """Removal by label; static removal by distance to the true surface and by nearest surface; missed
     dynamic points by range; with each the share of points above the ground guard (``guard_m`` over
     the local ground), the only ones tested."""
-    import open3d as o3d
-
-    from dslam.sim.lidar import make_scene
+    from dslam.eval.map_quality import nearest_surfaces
     from dslam.sim.surfaces import Surface
 
     lab = np.concatenate([k.labels for k in decided])
     removed = np.concatenate([k.dynamic for k in decided])
     above = np.concatenate([heights[k.id] > guard_m for k in decided])
     rng = np.concatenate([np.linalg.norm(k.cloud, axis=1) for k in decided])
-    pts = np.concatenate([transform_points(k.T_odom_lidar, k.cloud) for k in decided]).astype(np.float32)
-    scene = make_scene(world.vertices, world.triangles)
-    q = o3d.core.Tensor(pts)
-    dist = scene.compute_distance(q).numpy()
-    kind = np.asarray(world.kinds)[scene.compute_closest_points(q)["primitive_ids"].numpy()]
+    pts = np.concatenate([transform_points(k.T_odom_lidar, k.cloud) for k in decided])
+    dist, kind = nearest_surfaces(pts, world)
     static = lab == PointLabel.STATIC
     out = {"labels": {c.name.lower(): (int((lab == c).sum()), _share(removed[lab == c]),
                                        _share(above[lab == c])) for c in PointLabel}}

@@ -24,7 +24,7 @@ import yaml  # noqa: E402
 from common import RESULTS, command_line, publish  # noqa: E402
 
 from dslam.core.frame import PointLabel  # noqa: E402
-from dslam.eval.map_quality import dynamic_removal  # noqa: E402
+from dslam.eval.map_quality import dynamic_removal, nearest_surfaces  # noqa: E402
 from dslam.mapping.height_map import GlobalHeightMap, cleared_by_others  # noqa: E402
 from dslam.mapping.robot_map import CROSS_ROBOT, MOTION, MapConfig  # noqa: E402
 from dslam.results.store import read_run  # noqa: E402
@@ -33,14 +33,15 @@ LABELS = (PointLabel.STATIC, PointLabel.DYNAMIC, PointLabel.CHANGED)
 HEIGHT_BINS_M = (-np.inf, 0.6, 1.0, 1.5, 2.0, 2.5, np.inf)
 
 
-def run_margin(folder: Path) -> int:
-    """The margin the run used: its config's, or 1 (the fixed margin before ``free_margin_cells``)."""
-    return int(_mapping(folder).get("free_margin_cells", 1))
-
-
-def _mapping(folder: Path) -> dict:
+def run_mapping(folder: Path) -> dict:
+    """The ``mapping`` section of the run's config as written (keys absent in runs older than them)."""
     tree = yaml.safe_load((folder / "config.yaml").read_text()) or {}
     return tree.get("mapping") or {}
+
+
+def run_margin(mapping: dict) -> int:
+    """The margin the run used: its config's, or 1 (the fixed margin before ``free_margin_cells``)."""
+    return int(mapping.get("free_margin_cells", 1))
 
 
 def with_margin(r, margin: int, cell_m: float = MapConfig().height_cell_m) -> dict:
@@ -68,10 +69,7 @@ def with_margin(r, margin: int, cell_m: float = MapConfig().height_cell_m) -> di
 def wrongly_cleared(r, truth, world) -> dict:
     """Static points of ``r`` that eq. 5 alone removed, by nearest surface and by height over the true
     terrain (metres)."""
-    import open3d as o3d
-
     from dslam.core.geometry import transform_points
-    from dslam.sim.lidar import make_scene
     from dslam.sim.surfaces import Surface
 
     frame = dict(zip(r.keyframes.ids.tolist(), r.keyframes.frame_index.tolist()))
@@ -87,9 +85,7 @@ def wrongly_cleared(r, truth, world) -> dict:
     if not pts:
         return {"points": 0, "surfaces": [], "heights": []}
     w = np.vstack(pts)
-    scene = make_scene(world.vertices, world.triangles)
-    prim = scene.compute_closest_points(o3d.core.Tensor(w.astype(np.float32)))["primitive_ids"].numpy()
-    kind = np.asarray(world.kinds)[prim]
+    _, kind = nearest_surfaces(w, world)
     names, counts = np.unique(kind, return_counts=True)
     h = w[:, 2] - world.road.ground_z(w[:, :2])
     return {"points": len(w),
@@ -134,17 +130,17 @@ def main(argv=None) -> None:
     ap.add_argument("--margins", type=int, nargs="*", default=[3, 4], help="wider margins to replay")
     ap.add_argument("--out", type=Path, default=RESULTS)
     a = ap.parse_args(argv)
-    run = read_run(a.run)
-    base = run_margin(a.run)
+    run, mapping = read_run(a.run), run_mapping(a.run)
+    base = run_margin(mapping)
     if any(m < base for m in a.margins):
         raise SystemExit(f"--margins: the run used {base} cells; only wider margins can be replayed")
     robots = [r for r in run.robots.values() if r.map is not None and r.loops is not None]
     if not robots:
         raise SystemExit(f"{a.run}: no robot with a map and its grids")
-    if not (_mapping(a.run).get("points") or {}).get("peer_columns", True):
+    if not (mapping.get("points") or {}).get("peer_columns", True):
         raise SystemExit(f"{a.run}: ran with mapping.points.peer_columns false: its peers' grids have no "
                          "anchors to be placed by")
-    cell_m = float(_mapping(a.run).get("height_cell_m", MapConfig().height_cell_m))
+    cell_m = float(mapping.get("height_cell_m", MapConfig().height_cell_m))
     rows = {r.name: {m: with_margin(r, m, cell_m) for m in [base, *a.margins]} for r in robots}
     wrong = {}
     world = _world(a.run)

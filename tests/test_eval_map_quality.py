@@ -2,7 +2,7 @@ import numpy as np
 import open3d as o3d
 
 from dslam.core.geometry import align_xyz_yaw, rot_z
-from dslam.eval.map_quality import landmark_test, surface_distances
+from dslam.eval.map_quality import landmark_test, nearest_surfaces, surface_distances
 
 
 def test_surface_distance_to_a_mesh():
@@ -10,6 +10,20 @@ def test_surface_distance_to_a_mesh():
     pts = np.array([[1.0, 1.0, 2.5], [3.0, 1.0, 1.0], [1.0, 1.0, 1.9]])
     d = surface_distances(pts, np.asarray(box.vertices), np.asarray(box.triangles))
     assert np.allclose(d, [0.5, 1.0, 0.1], atol=1e-5)
+
+
+def test_nearest_surfaces_name_the_kind_of_the_nearest_triangle():
+    """Two boxes of different kinds: each point gets its distance and the kind of the box it lies by."""
+    from types import SimpleNamespace
+
+    a, b = o3d.geometry.TriangleMesh.create_box(2, 2, 2), o3d.geometry.TriangleMesh.create_box(2, 2, 2)
+    b.translate([10.0, 0.0, 0.0])
+    vertices = np.vstack([np.asarray(a.vertices), np.asarray(b.vertices)])
+    triangles = np.vstack([np.asarray(a.triangles), np.asarray(b.triangles) + len(a.vertices)])
+    kinds = np.r_[np.full(len(a.triangles), 3), np.full(len(b.triangles), 7)]
+    world = SimpleNamespace(vertices=vertices, triangles=triangles, kinds=kinds)
+    d, kind = nearest_surfaces(np.array([[1.0, 1.0, 2.5], [11.0, 1.0, 2.2]]), world)
+    assert np.allclose(d, [0.5, 0.2], atol=1e-5) and kind.tolist() == [3, 7]
 
 
 def test_landmark_pairs_measure_the_map_against_truth():

@@ -62,7 +62,7 @@ def test_the_runs_own_margin_gives_the_runs_own_figures(tiny_run, tmp_path):
     tiny run's eq. 5 clears nothing; the replay's rule is the synthetic test's above.)"""
     run = read_run(tiny_run)
     summary = json.loads((tiny_run / "summary.json").read_text())["map"]
-    assert eq5_margin.run_margin(tiny_run) == 1
+    assert eq5_margin.run_margin(eq5_margin.run_mapping(tiny_run)) == 1
     for r in run.robots.values():
         assert eq5_margin.with_margin(r, 1) == summary[r.name]["dynamic"]
     eq5_margin.main(["--run", str(tiny_run), "--margins", "2", "--out", str(tmp_path)])

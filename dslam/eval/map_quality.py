@@ -42,12 +42,26 @@ def dynamic_removal(points, name: str) -> dict:
     return out
 
 
-def surface_distances(points_world: np.ndarray, vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
-    """Unsigned distance (m) from each point to the nearest triangle of the mesh (open3d ray casting)."""
+def _scene(vertices: np.ndarray, triangles: np.ndarray) -> o3d.t.geometry.RaycastingScene:
     scene = o3d.t.geometry.RaycastingScene()
     scene.add_triangles(o3d.core.Tensor(vertices.astype(np.float32)),
                         o3d.core.Tensor(triangles.astype(np.uint32)))
-    return scene.compute_distance(o3d.core.Tensor(points_world.astype(np.float32))).numpy()
+    return scene
+
+
+def surface_distances(points_world: np.ndarray, vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """Unsigned distance (m) from each point to the nearest triangle of the mesh (open3d ray casting)."""
+    q = o3d.core.Tensor(points_world.astype(np.float32))
+    return _scene(vertices, triangles).compute_distance(q).numpy()
+
+
+def nearest_surfaces(points_world: np.ndarray, world) -> tuple[np.ndarray, np.ndarray]:
+    """(distance (N,) m, surface kind (N,)) of each point's nearest triangle of the simulated ``world``
+    (its ``kinds``, :class:`dslam.sim.surfaces.Surface` values), from one scene."""
+    scene = _scene(world.vertices, world.triangles)
+    q = o3d.core.Tensor(np.asarray(points_world, np.float32))
+    prim = scene.compute_closest_points(q)["primitive_ids"].numpy()
+    return scene.compute_distance(q).numpy(), np.asarray(world.kinds)[prim]
 
 
 def accuracy(points_world: np.ndarray, world) -> dict:
