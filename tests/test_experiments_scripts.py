@@ -215,10 +215,18 @@ def _pcm_draws_on(folder: Path, out: Path) -> None:
     """Draw 0 is the summary's own outlier test; the totals add up the draws."""
     import pcm_draws
 
-    pcm_draws.main(["--run", str(folder), "--draws", "3", "--out", str(out)])
+    pcm_draws.main(["--run", str(folder), "--draws", "3", "--drift", "5", "--out", str(out)])
     got = json.loads((out / "pcm_draws.json").read_text())
     own = json.loads((folder / "summary.json").read_text())["loops"]["pcm_outlier_test"]
     between = got["between"]
+    # the run's own drift first, then the sweep's: a looser model (5 a metre) lets in at least as many
+    # wrong loops
+    assert [r["drift_per_m"] for r in got["sweep"]] == [got["drift_per_m"], 5.0]
+    assert got["sweep"][0]["between"] == between
+    loose = got["sweep"][1]["between"]
+    assert loose["injected"] == between["injected"]
+    assert loose["outliers_accepted"] >= between["outliers_accepted"]
+    assert got["residuals"]["pairs"] == sum(b["pairs"] for b in got["residuals"]["p95_by_distance"])
     assert between["per_draw"][0] == own["outliers_accepted"] and len(between["per_draw"]) == 3
     assert between["outliers_accepted"] == sum(between["per_draw"])
     assert between["injected"] == 3 * own["injected"] > 0 and "3 draws" in (out / "pcm_draws.md").read_text()
@@ -226,6 +234,9 @@ def _pcm_draws_on(folder: Path, out: Path) -> None:
     assert got["own"]["stopped_by_odometry"] <= got["own"]["injected"] == 3 * own["intra"]["injected"]
     with pytest.raises(SystemExit, match="--draws must be at least 1"):
         pcm_draws.main(["--run", str(folder), "--draws", "0", "--out", str(out)])
+    for bad in ("0.01,x", "-0.01"):
+        with pytest.raises(SystemExit, match="--drift"):
+            pcm_draws.main(["--run", str(folder), "--drift", bad, "--out", str(out)])
 
 
 def _top_k_on(folder: Path, out: Path) -> None:

@@ -103,7 +103,7 @@ def test_own_loops_agree_with_odometry_within_the_drift_over_their_path_and_a_wr
 
 def test_a_wrong_own_loop_that_passes_the_odometry_check_is_left_out_of_the_clique():
     truth, odo = _lap()
-    pcm = Pcm(PcmParams())
+    pcm = Pcm(PcmParams(drift_per_m=0.01))  # a gate loose enough to let the wrong loop below through
     for j in range(66, 90, 2):
         pcm.add(LoopHypothesis(j - 63, j, inv(truth[j - 63]) @ truth[j], odo[j - 63], odo[j]))
     # the next keyframe's place, 4 m along the street: plausible against a lap of drift, not against the
@@ -113,3 +113,21 @@ def test_a_wrong_own_loop_that_passes_the_odometry_check_is_left_out_of_the_cliq
     pcm.add(wrong)
     accepted = {(loop.i, loop.j) for loop in pcm.accepted_loops()}
     assert accepted == {(j - 63, j) for j in range(66, 90, 2)}
+
+
+def test_the_default_drift_keeps_out_a_wrong_loop_that_one_percent_a_metre_lets_in():
+    """True loops where A and B pass each other near A's start; a wrong loop 8 m off 136-160 m further on
+    each robot. 1 % a metre over the 272-320 m of odometry in its cycles allows it (a sigma of 2.7 m or
+    more); the default, KISS-ICP's drift on real KITTI-08 per axis, does not."""
+    A = [se2_to_T(4.0 * k, 0.0, 0.0) for k in range(60)]
+    B = [se2_to_T(240.0 - 4.0 * k, 3.0, np.pi) for k in range(60)]
+    T_A_B = se2_to_T(10.0, -20.0, 1.0)
+    Bo = [inv(T_A_B) @ b for b in B]
+    true = [LoopHypothesis(i, 59 - i, inv(A[i]) @ B[59 - i], A[i], Bo[59 - i]) for i in range(0, 8, 2)]
+    wrong = LoopHypothesis(40, 19, inv(A[40]) @ B[19] @ se2_to_T(8.0, 0.0, 0.0), A[40], Bo[19])
+    for params, let_in in ((PcmParams(drift_per_m=0.01), True), (PcmParams(), False)):
+        pcm = Pcm(params)
+        for loop in true + [wrong]:
+            pcm.add(loop)
+        assert (wrong in pcm.accepted_loops()) is let_in
+        assert all(loop in pcm.accepted_loops() for loop in true)

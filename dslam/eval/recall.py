@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from dslam.core.geometry import inv
-from dslam.eval.loops import gt_kf_poses, planar_error
+from dslam.eval.loops import gt_kf_poses
+from dslam.eval.pcm_fit import true_loops
 from dslam.loops.detector import LoopParams, PlaceDescriptor, best_match
 from dslam.loops.pcm import LoopHypothesis, Pcm, PcmParams
 from dslam.loops.se2 import from_xyyaw, to_xyyaw
@@ -80,10 +81,7 @@ def pcm_outlier_test(run: Run, params: PcmParams, ratio: float = 0.3, seed: int 
             intra = peer == robot.name
             gt_peer = gt_own if intra else gt_kf_poses(run.robots[peer], run.truth[peer])
             peer_poses = det.own_poses if intra else det.peer_poses[peer]
-            true = [loop for loop in pcm_loops
-                    if all(e < b for e, b in zip(planar_error(loop.T_own_peer,
-                                                              inv(gt_own[loop.i]) @ gt_peer[loop.j]),
-                                                  (tp_trans_m, tp_yaw_deg)))]
+            true = true_loops(pcm_loops, gt_own, gt_peer, tp_trans_m, tp_yaw_deg)
             draw = _own_pair_drawer(travel, intra_min_travel_m) if intra else _peer_pair_drawer(
                 list(det.own_poses), list(peer_poses))
             n_out = int(round(ratio * len(true))) if draw is not None else 0

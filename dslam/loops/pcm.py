@@ -27,9 +27,11 @@ class PcmParams(BaseModel):
     confidence: float = Field(0.99, gt=0, lt=1)
     loop_sigma_m: float = Field(0.3, gt=0)
     loop_sigma_rad: float = Field(0.02, gt=0)
-    # 1 % and 0.3 mrad per metre: about ten times KISS-ICP's drift on the simulated sequence, and what it
-    # reaches on hard real data.
-    drift_per_m: float = Field(0.01, ge=0, description="odometry translation drift per metre travelled")
+    # Standard deviations per metre, in each of x and y and in yaw. 0.5 %: KISS-ICP's drift on the real
+    # KITTI-08 scans (0.82 % mean translational error in 3D over 100-800 m, published), per axis (the mean
+    # norm of an isotropic 3D Gaussian is 1.6 sigma); the cycles of true loops between robots on simulated
+    # KITTI-08 under `realism: kitti` fit 0.15 % and 2.3e-5 rad a metre (experiments/pcm_draws.py).
+    drift_per_m: float = Field(0.005, ge=0, description="odometry translation drift per metre travelled")
     drift_rad_per_m: float = Field(0.0003, ge=0, description="odometry yaw drift per metre travelled")
     min_clique: int = Field(2, ge=1, description="loops are accepted once this many agree")
 
@@ -59,13 +61,8 @@ class Pcm:
 
     def consistency(self, a: LoopHypothesis, b: LoopHypothesis) -> float:
         """Squared Mahalanobis distance of the cycle error of loops ``a`` and ``b``."""
-        T_own = inv(a.T_odom_own) @ b.T_odom_own  # T_Ai_Ak
-        T_peer = inv(a.T_odom_peer) @ b.T_odom_peer  # T_Bj_Bl
-        E = inv(T_own @ b.T_own_peer) @ a.T_own_peer @ T_peer
-        e = to_xyyaw(E)
-        e[2] = wrap(e[2])
+        e, dist = cycle_error(a, b)
         p = self.params
-        dist = np.linalg.norm(T_own[:3, 3]) + np.linalg.norm(T_peer[:3, 3])
         var_t = 2 * p.loop_sigma_m**2 + (p.drift_per_m * dist) ** 2
         var_r = 2 * p.loop_sigma_rad**2 + (p.drift_rad_per_m * dist) ** 2
         return float(e[0] ** 2 / var_t + e[1] ** 2 / var_t + e[2] ** 2 / var_r)
@@ -103,6 +100,17 @@ class Pcm:
 
     def accepted_loops(self) -> list[LoopHypothesis]:
         return [self.loops[i] for i in sorted(self.accepted_loops_ids())]
+
+
+def cycle_error(a: LoopHypothesis, b: LoopHypothesis) -> tuple[np.ndarray, float]:
+    """The SE(2) error (x, y in m, yaw in rad) of the cycle loops ``a`` and ``b`` close with both robots'
+    odometry (module docstring), and the distance (m) the odometry covers in it: the displacement from
+    ``a``'s keyframe to ``b``'s on each robot, added."""
+    T_own = inv(a.T_odom_own) @ b.T_odom_own  # T_Ai_Ak
+    T_peer = inv(a.T_odom_peer) @ b.T_odom_peer  # T_Bj_Bl
+    e = to_xyyaw(inv(T_own @ b.T_own_peer) @ a.T_own_peer @ T_peer)
+    e[2] = wrap(e[2])
+    return e, float(np.linalg.norm(T_own[:3, 3]) + np.linalg.norm(T_peer[:3, 3]))
 
 
 def _max_clique(adj: list[set[int]], candidates: set[int]) -> set[int]:
