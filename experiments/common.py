@@ -13,6 +13,9 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pydantic import BaseModel
+from pydantic_core import to_jsonable_python
+
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,10 +59,14 @@ def data_overrides(data: Path | None, sequence: str = "08") -> list[str]:
             f"dataset.kitti.sequence='{sequence}'", "odometry.data.deskew=true"]
 
 
-def _resolved(c: Condition) -> dict:
+def _config(c: Condition):
     from dslam.config import load_config
 
-    return load_config(c.config, c.overrides).model_dump(mode="json")
+    return load_config(c.config, c.overrides)
+
+
+def _resolved(c: Condition) -> dict:
+    return _config(c).model_dump(mode="json")
 
 
 def _run(job) -> dict:
@@ -77,7 +84,8 @@ def cached(c: Condition, root: Path) -> dict | None:
     if not (out / "summary.json").exists() or not (out / "resolved.json").exists():
         return None
     stored = json.loads((out / "resolved.json").read_text())
-    if stored.pop("_cache_epoch", 1) != CACHE_EPOCH or not _same(stored, _resolved(c)):
+    cfg = _config(c)
+    if stored.pop("_cache_epoch", 1) != CACHE_EPOCH or not _same(stored, cfg.model_dump(mode="json"), cfg):
         return None
     return json.loads((out / "summary.json").read_text())
 
@@ -101,14 +109,32 @@ def reuse(c: Condition, root: Path) -> dict | None:
     return None
 
 
-def _same(stored, new) -> bool:
-    """Equal configs, where a key the stored one lacks (an option added since, at its default) is ignored,
-    also inside lists (the robots)."""
+def _same(stored, new, model=None) -> bool:
+    """Equal configs, where a key the stored one lacks (an option added since the run) matches only its
+    default: ``model`` is the new config (a pydantic model) that ``new`` was dumped from, walked beside it,
+    also inside lists (the robots). A missing key whose default is not known does not match."""
     if isinstance(stored, dict) and isinstance(new, dict):
-        return all(k in new and _same(v, new[k]) for k, v in stored.items())
+        return all(k in new for k in stored) and all(
+            _same(stored[k], v, _child(model, k)) if k in stored else _at_default(model, k, v)
+            for k, v in new.items())
     if isinstance(stored, list) and isinstance(new, list):
-        return len(stored) == len(new) and all(_same(a, b) for a, b in zip(stored, new))
+        models = model if isinstance(model, (list, tuple)) and len(model) == len(new) else [None] * len(new)
+        return len(stored) == len(new) and all(_same(a, b, m) for a, b, m in zip(stored, new, models))
     return stored == new
+
+
+def _child(model, key):
+    if isinstance(model, BaseModel):
+        return getattr(model, key, None)
+    return model.get(key) if isinstance(model, dict) else None
+
+
+def _at_default(model, key: str, value) -> bool:
+    """Whether ``value`` (dumped to JSON) is the default of ``model``'s field ``key``."""
+    if not isinstance(model, BaseModel) or key not in type(model).model_fields:
+        return False
+    default = type(model).model_fields[key].get_default(call_default_factory=True)
+    return to_jsonable_python(default) == value
 
 
 def run_conditions(conditions: list[Condition], root: Path = RUNS, run_on=None,

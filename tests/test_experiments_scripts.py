@@ -122,14 +122,26 @@ def test_the_results_page_gathers_the_tables(tmp_path, monkeypatch):
     assert "not run yet" in text  # the others
 
 
-def test_the_cache_ignores_options_added_since_a_run_even_inside_lists():
-    from common import _same
+def test_the_cache_takes_an_option_added_since_a_run_at_its_default_only_even_inside_lists(tmp_path):
+    import copy
 
-    stored = {"robots": [{"name": "r0", "stop": 10}], "loops": {"k": 1}}
-    assert _same(stored, {"robots": [{"name": "r0", "stop": 10, "dataset": None}],
-                          "loops": {"k": 1, "new": 2}})
-    assert not _same(stored, {"robots": [{"name": "r0", "stop": 11, "dataset": None}], "loops": {"k": 1}})
-    assert not _same(stored, {"robots": [{"name": "r0", "stop": 10}, {"name": "r1"}], "loops": {"k": 1}})
+    from common import Condition, _config, _same
+
+    def config(*overrides):
+        cfg = _config(Condition("run", _tiny_config(tmp_path), list(overrides)))
+        return cfg.model_dump(mode="json"), cfg
+
+    new, cfg = config()
+    stored = copy.deepcopy(new)  # a run made before the two options existed
+    del stored["loops"]["pcm"]["drift_per_m"], stored["robots"][0]["reverse"]
+    assert new["robots"][0]["reverse"] is False and _same(stored, new, cfg)
+    for key in ("loops.pcm.drift_per_m=0.02", "robots.0.reverse=true"):  # the option now set otherwise
+        assert not _same(stored, *config(key)), key
+    assert not _same(stored, new)  # without the config to read the defaults from, nothing is assumed
+    assert not _same(stored, *config("robots.1.stop=121"))
+    fewer = copy.deepcopy(new)
+    fewer["robots"].pop()
+    assert not _same(stored, fewer, cfg) and not _same({**stored, "gone": 1}, new, cfg)
 
 
 def test_a_run_of_another_cache_epoch_is_run_again(tmp_path):
