@@ -31,7 +31,7 @@ def tally(cfg, run, draws: int, ratio: float, pcm=None) -> dict:
     """Sums over the draws of each kind's injected outliers, outliers accepted and true loops; the lowest
     share of true loops kept; per draw, the outliers accepted; own outliers the odometry gate stopped.
     ``pcm``: PCM's parameters (the run's by default)."""
-    out = {k: {"per_draw": [], "lowest_true_kept": None, **dict.fromkeys(KEYS, 0)}
+    out = {k: {"per_draw": [], "lowest_true_kept": None, "accepted_outliers": [], **dict.fromkeys(KEYS, 0)}
            for k in ("between", "own")}
     out["own"]["stopped_by_odometry"] = 0
     for seed in range(draws):
@@ -42,6 +42,7 @@ def tally(cfg, run, draws: int, ratio: float, pcm=None) -> dict:
             for k in KEYS:
                 t[k] += part[k]
             t["per_draw"].append(part["outliers_accepted"])
+            t["accepted_outliers"] += [{**o, "draw": seed} for o in part["accepted_outliers"]]
             kept, low = part["true_kept_share"], t["lowest_true_kept"]
             if kept is not None:
                 t["lowest_true_kept"] = kept if low is None else min(low, kept)
@@ -68,6 +69,16 @@ def table(rows: list[tuple[float, dict]], draws: int, ratio: float, command: str
             gate = str(r["stopped_by_odometry"]) if kind == "own" else ""
             lines.append(f"| {head} | {name} | {r['injected']} | {r['outliers_accepted']} | {share} | "
                          f"{sum(1 for v in r['per_draw'] if v)} | {low} | {gate} |")
+    lines.append("")
+    for kind, name in (("between", "between robots"), ("own", "along own paths")):
+        got = rows[0][1][kind]["accepted_outliers"]
+        if got:
+            off = [o["off_m"] for o in got]
+            path = [o["path_to_nearest_true_m"] for o in got if o["path_to_nearest_true_m"] is not None]
+            where = (f", {min(path):.0f}-{max(path):.0f} m of path (both robots' added) from the nearest "
+                     "true loop." if path else ".")
+            lines.append(f"At the run's drift, the {len(got)} let in {name} were "
+                         f"{min(off):.1f}-{max(off):.1f} m off the truth{where}")
     return "\n".join(lines) + "\n"
 
 

@@ -46,3 +46,22 @@ def test_wrong_own_loops_meet_the_detector_s_odometry_gate_before_pcm():
     assert loose["injected"] == out["injected"] and loose["stopped_by_odometry"] < loose["injected"]
     # without a far enough pair nothing is injected
     assert pcm_outlier_test(run, PcmParams(), ratio=0.5, intra_min_travel_m=500.0)["intra"]["injected"] == 0
+
+
+def test_each_accepted_outlier_is_described_with_its_error_and_its_path_to_the_true_loops():
+    run, true = _one_robot_run()
+    # PCM that tolerates anything: every wrong loop that reaches it joins the clique
+    loose = PcmParams(drift_per_m=10.0, drift_rad_per_m=10.0, loop_sigma_m=100.0, loop_sigma_rad=10.0)
+    out = pcm_outlier_test(run, loose, ratio=0.5, intra_min_travel_m=20.0)["intra"]
+    got = out["accepted_outliers"]
+    assert out["outliers_accepted"] == len(got) == out["injected"] > 0
+    travel = _path_travel(run.robots["r0"].loops.own_poses)
+    for o in got:
+        assert o["robot"] == o["peer"] == "r0" and o["own_kf"] < o["peer_kf"]
+        assert o["off_m"] >= 3 * 2 ** 0.5 - 1e-9  # 3-20 m off in each of x and y
+        nearest = min(abs(travel[o["own_kf"]] - travel[t.i]) + abs(travel[o["peer_kf"]] - travel[t.j])
+                      for t in true)
+        assert np.isclose(o["path_to_nearest_true_m"], nearest)
+    # the run's own PCM lets none in, and describes none
+    strict = pcm_outlier_test(run, PcmParams(), ratio=0.5, intra_min_travel_m=20.0)["intra"]
+    assert strict["accepted_outliers"] == [] and strict["outliers_accepted"] == 0

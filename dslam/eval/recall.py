@@ -8,12 +8,12 @@ same queries, with the detector's own thresholds (a query without an answer coun
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from dslam.core.geometry import inv
-from dslam.eval.loops import gt_kf_poses
+from dslam.eval.loops import gt_kf_poses, planar_error
 from dslam.eval.pcm_fit import true_loops
 from dslam.loops.detector import LoopParams, PlaceDescriptor, best_match
 from dslam.loops.pcm import LoopHypothesis, Pcm, PcmParams
@@ -105,12 +105,15 @@ def pcm_outlier_test(run: Run, params: PcmParams, ratio: float = 0.3, seed: int 
             t = tally[intra]
             t.injected += n_out
             t.outliers_accepted += sum(1 for v in kept if not is_true[v])
+            peer_travel = travel if intra else _path_travel(peer_poses)
+            t.accepted += [_described(fresh.loops[v], robot.name, peer, true, gt_own, gt_peer, travel,
+                                      peer_travel) for v in sorted(kept) if not is_true[v]]
             t.true_loops += len(true)
             t.true_kept += sum(1 for v in kept if is_true[v])
 
     def report(t: _Tally):
         return {"ratio": ratio, "true_loops": t.true_loops, "injected": t.injected,
-                "outliers_accepted": t.outliers_accepted,
+                "outliers_accepted": t.outliers_accepted, "accepted_outliers": t.accepted,
                 "true_kept_share": t.true_kept / t.true_loops if t.true_loops else None}
 
     intra = {**report(tally[True]), "stopped_by_odometry": tally[True].stopped_by_odometry}
@@ -126,6 +129,18 @@ class _Tally:
     true_loops: int = 0
     true_kept: int = 0
     stopped_by_odometry: int = 0  # own loops only: the detector's odometry gate stopped them
+    accepted: list[dict] = field(default_factory=list)  # the outliers PCM accepted (:func:`_described`)
+
+
+def _described(loop: LoopHypothesis, robot: str, peer: str, true: list[LoopHypothesis], gt_own: dict,
+               gt_peer: dict, own_travel: dict[int, float], peer_travel: dict[int, float]) -> dict:
+    """An accepted outlier: its keyframes, how far it is off the truth (m, deg), and the path (m, both
+    robots' added) to the nearest true loop in its set, where the drift PCM allows over that path hid it."""
+    off_m, off_deg = planar_error(loop.T_own_peer, inv(gt_own[loop.i]) @ gt_peer[loop.j])
+    near = min((abs(own_travel[loop.i] - own_travel[t.i]) + abs(peer_travel[loop.j] - peer_travel[t.j])
+                for t in true), default=None)
+    return {"robot": robot, "peer": peer, "own_kf": loop.i, "peer_kf": loop.j, "off_m": off_m,
+            "off_deg": off_deg, "path_to_nearest_true_m": near}
 
 
 def _path_travel(own_poses: dict[int, np.ndarray]) -> dict[int, float]:
