@@ -75,11 +75,16 @@ def table(rows: list[tuple[float, dict]], draws: int, ratio: float, command: str
         if got:
             off = [o["off_m"] for o in got]
             path = [o["path_to_nearest_true_m"] for o in got if o["path_to_nearest_true_m"] is not None]
-            where = (f", {min(path):.0f}-{max(path):.0f} m of path (both robots' added) from the nearest "
-                     "true loop." if path else ".")
-            lines.append(f"At the run's drift, the {len(got)} let in {name} were "
-                         f"{min(off):.1f}-{max(off):.1f} m off the truth{where}")
+            where = (f", {_span(path, '.0f')} m of path (both robots' added) from the nearest true loop"
+                     if path else "")
+            lines.append(f"At the run's drift, {len(got)} let in {name}: {_span(off, '.1f')} m off the "
+                         f"truth{where}.")
     return "\n".join(lines) + "\n"
+
+
+def _span(values: list[float], fmt: str) -> str:
+    lo, hi = format(min(values), fmt), format(max(values), fmt)
+    return lo if lo == hi else f"{lo}-{hi}"
 
 
 def residuals(run, pcm) -> tuple[dict, str]:
