@@ -100,7 +100,7 @@ after the back end is 0.37 / 0.47 % (r0 / r1; KISS-ICP on the real 08 scans: 0.8
 robot's own frame is 1.24 / 1.21 m against odometry's 1.60 / 2.51 m (0.78x / 0.48x); the joint ATE is
 2.98 / 1.82 m against 3.36 / 3.08 m for odometry placed with the same frame transform (0.89x / 0.59x;
 issue 16's goal: 0.7x / 0.9x), 2.32 m over both (odometry 3.19 m), beside the paper's 3.0 / 3.98 m on
-real KITTI-08. The map's median distance to the truth is 1.12 / 0.96 m. Compute is 1.16 / 1.13x
+real KITTI-08. The map's median distance to the truth is 1.12 / 0.96 m. Compute is 1.14 / 1.12x
 KISS-ICP. There are 76 loops between the robots and 12 along their own paths (recall@1 0.59 on 17
 queries), none false. Online recall@1 between robots is 0.84 on 44 queries (the goal is 0.8), offline
 0.52 for RING and 0.31 for Scan Context on 87 queries. With the lasers evenly spaced (at deea6fb) the
@@ -111,13 +111,17 @@ query verifies its 40 best spectral matches since deea6fb; with 20, at f88a7e6, 
 parked cars change between visits, and hedges and canopies return differently on every scan. In the
 summary's one draw of injected outliers (30 %), PCM rejects all 22 between robots and keeps every true
 loop. Over 20 draws ([pcm_draws.md](#pcm_drawsmd), `python experiments/pcm_draws.py --run
-results/demo_kitti_a22cc11 --draws 20`) it lets in 4 of 440 (0.9 %, in 3 of the draws); under `ideal`
-4 of 560 (0.7 %), and 1 of 140 own loops. Every true loop is kept in every draw. A wrong loop between keyframes far apart along both
-paths stays within the drift PCM allows there (1 % a metre), so no pairwise test can tell it from a true
+results/demo_kitti_d05cbb7 --draws 20 --drift 0.01,0.0075,0.0035`) it lets in none of 440 between
+robots and none of 80 own; under `ideal` 1 of 560 and 1 of 140 own. Every true loop is kept in every
+draw. Until d05cbb7 PCM allowed 1 % drift a metre, and let in 4 of the 440 (0.9 %) and 4 of the 560: each
+13-20 m off, and 900-2200 m of path from the nearest true loop, within what 1 % allows there. The
+cycles of the run's 1406 pairs of true loops between robots fit 0.15 % a metre per axis; 0.5 % is
+KISS-ICP's published drift on the real 08 scans, per axis, not a value read off the sweep
+([docs/loops.md](../docs/loops.md#4-pcm)). A wrong loop far enough along both paths from every true
+one still stays within the drift allowed there, so no pairwise test can tell it from a true
 one. Wrong own loops are drawn as the detector meets them since c966d7c: an older keyframe at least
-`loops.intra.min_travel_m` back, and the odometry between them checked first. That gate stops 72 of 80
-under `kitti`, and PCM the rest. The summary of this run, made before, drew them between any two keyframes
-and without the gate, and PCM let in 1 of 4.
+`loops.intra.min_travel_m` back, and the odometry between them checked first. That gate stops all 80
+under `kitti` (72 at 1 %, and PCM the rest).
 Under `ideal` the joint ATE is 0.62 / 0.34 m, 0.47 m over both (odometry placed alike: 0.68 / 0.42 m,
 0.53 m). With planar loops (at 9c538aa) it was 0.98 / 0.45 m, 0.70 m over both, against 0.61 / 0.43 m at
 7014ad5. The change that did that is issue 19's pair verified once
