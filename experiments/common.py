@@ -109,7 +109,7 @@ def reuse(c: Condition, root: Path) -> dict | None:
     return None
 
 
-def _same(stored, new, model=None) -> bool:
+def _same(stored, new, model: BaseModel | list | None = None) -> bool:
     """Equal configs, where a key the stored one lacks (an option added since the run) matches only its
     default: ``model`` is the new config (a pydantic model) that ``new`` was dumped from, walked beside it,
     also inside lists (the robots). A missing key whose default is not known does not match."""
@@ -123,18 +123,18 @@ def _same(stored, new, model=None) -> bool:
     return stored == new
 
 
-def _child(model, key):
+def _child(model: BaseModel | dict | None, key: str):
     if isinstance(model, BaseModel):
         return getattr(model, key, None)
     return model.get(key) if isinstance(model, dict) else None
 
 
-def _at_default(model, key: str, value) -> bool:
+def _at_default(model: BaseModel | None, key: str, value) -> bool:
     """Whether ``value`` (dumped to JSON) is the default of ``model``'s field ``key``."""
-    if not isinstance(model, BaseModel) or key not in type(model).model_fields:
+    info = type(model).model_fields.get(key) if isinstance(model, BaseModel) else None
+    if info is None or info.is_required():  # no default to have run at
         return False
-    default = type(model).model_fields[key].get_default(call_default_factory=True)
-    return to_jsonable_python(default) == value
+    return to_jsonable_python(info.get_default(call_default_factory=True)) == value
 
 
 def run_conditions(conditions: list[Condition], root: Path = RUNS, run_on=None,

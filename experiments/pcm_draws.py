@@ -35,7 +35,7 @@ def tally(cfg, run, draws: int, ratio: float, pcm=None) -> dict:
            for k in ("between", "own")}
     out["own"]["stopped_by_odometry"] = 0
     for seed in range(draws):
-        r = pcm_outlier_test(run, pcm or cfg.loops.pcm, ratio=ratio, seed=seed,
+        r = pcm_outlier_test(run, cfg.loops.pcm if pcm is None else pcm, ratio=ratio, seed=seed,
                              intra_min_travel_m=cfg.loops.intra.min_travel_m)
         for kind, part in (("between", r), ("own", r["intra"])):
             t = out[kind]
@@ -74,12 +74,19 @@ def table(rows: list[tuple[float, dict]], draws: int, ratio: float, command: str
         got = rows[0][1][kind]["accepted_outliers"]
         if got:
             off = [o["off_m"] for o in got]
+            cyc = [o["cycle_to_nearest_true_m"] for o in got if o["cycle_to_nearest_true_m"] is not None]
             path = [o["path_to_nearest_true_m"] for o in got if o["path_to_nearest_true_m"] is not None]
-            where = (f", {_span(path, '.0f')} m of path (both robots' added) from the nearest true loop"
-                     if path else "")
+            where = "" if not cyc else (
+                f"; from the nearest true loop, their cycles cover {_span(cyc, '.0f')} m (the distance PCM "
+                f"weighs the drift by), the paths {_span(path, '.0f')} m")
             lines.append(f"At the run's drift, {len(got)} let in {name}: {_span(off, '.1f')} m off the "
                          f"truth{where}.")
     return "\n".join(lines) + "\n"
+
+
+def _rate(rad_per_m: float) -> str:
+    """A yaw drift a metre; below 1e-9 rad (the fit's resolution) it is none."""
+    return "none" if rad_per_m < 1e-9 else f"{rad_per_m:.1e} rad"
 
 
 def _span(values: list[float], fmt: str) -> str:
@@ -98,10 +105,10 @@ def residuals(run, pcm) -> tuple[dict, str]:
             f"The {fit.pairs} pairs of true loops between robots, each cycle's error per axis fitted as "
             "Gaussian with variance s0^2 + (k d)^2 (maximum likelihood; pairs share loops):\n",
             "| | s0 (both loops) | k, a metre of the cycle's distance |", "|---|---|---|",
-            f"| x, y: fitted | {fit.loop_sigma_m:.3f} m | {100 * fit.drift_per_m:.3f} % |",
+            f"| x, y: fitted | {fit.cycle_sigma_m:.3f} m | {100 * fit.drift_per_m:.3f} % |",
             f"| x, y: the model (the run's) | {2 ** 0.5 * pcm.loop_sigma_m:.3f} m "
             f"| {100 * pcm.drift_per_m:.3f} % |",
-            f"| yaw: fitted | {fit.loop_sigma_rad:.4f} rad | {fit.drift_rad_per_m:.1e} rad |",
+            f"| yaw: fitted | {fit.cycle_sigma_rad:.4f} rad | {_rate(fit.drift_rad_per_m)} |",
             f"| yaw: the model (the run's) | {2 ** 0.5 * pcm.loop_sigma_rad:.4f} rad | "
             f"{pcm.drift_rad_per_m:.1e} rad |",
             "\n| cycle's distance | pairs | translation error, 95th percentile | yaw, 95th percentile |",

@@ -113,11 +113,11 @@ summary's one draw of injected outliers (30 %), PCM rejects all 22 between robot
 loop. Over 20 draws ([pcm_draws.md](#pcm_drawsmd), `python experiments/pcm_draws.py --run
 results/demo_kitti_d05cbb7 --draws 20 --drift 0.01,0.0075,0.0035`) it lets in none of 440 between
 robots and none of 80 own; under `ideal` 1 of 560 and 1 of 140 own. Every true loop is kept in every
-draw. Until d05cbb7 PCM allowed 1 % drift a metre, and let in 4 of the 440 (0.9 %) and 4 of the 560: each
-13-20 m off, and 900-2200 m of path from the nearest true loop, within what 1 % allows there. The
-cycles of the run's 1406 pairs of true loops between robots fit 0.15 % a metre per axis; 0.5 % is
-KISS-ICP's published drift on the real 08 scans, per axis, not a value read off the sweep
-([docs/loops.md](../docs/loops.md#4-pcm)). A wrong loop far enough along both paths from every true
+draw. Until d05cbb7 PCM allowed 1 % drift a metre, and let in 4 of the 440 (0.9 %; under `ideal` 4 of
+the 560). The 4 were 13-20 m off, with cycles of 550-900 m to the nearest true loop, inside what 1 %
+allows there. The cycles of the run's 703 pairs of true loops between robots fit 0.14 % a metre per
+axis; 0.5 % is KISS-ICP's published drift on the real 08 scans, per axis, not a value read off the
+sweep ([docs/loops.md](../docs/loops.md#4-pcm)). A wrong loop far enough along both paths from every true
 one still stays within the drift allowed there, so no pairwise test can tell it from a true
 one. Wrong own loops are drawn as the detector meets them since c966d7c: an older keyframe at least
 `loops.intra.min_travel_m` back, and the odometry between them checked first. That gate stops all 80

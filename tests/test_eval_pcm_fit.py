@@ -5,7 +5,8 @@ from types import SimpleNamespace
 import numpy as np
 
 from dslam.core.geometry import inv, se2_to_T
-from dslam.eval.pcm_fit import Cycles, fit_drift, percentiles_by_distance, true_loops, true_pair_cycles
+from dslam.eval.loops import true_loops
+from dslam.eval.pcm_fit import Cycles, fit_drift, percentiles_by_distance, true_pair_cycles
 from dslam.loops.pcm import LoopHypothesis
 
 
@@ -19,11 +20,15 @@ def _cycles(n: int, s0: float, k: float, s0_rad: float, k_rad: float, seed: int 
 def test_the_fit_recovers_the_noise_and_the_drift_a_metre_the_cycles_were_drawn_with():
     fit = fit_drift(_cycles(4000, 0.1, 0.002, 0.003, 3e-5))
     assert fit.pairs == 4000
-    assert abs(fit.loop_sigma_m - 0.1) < 0.015 and abs(fit.drift_per_m - 0.002) < 0.0001
-    assert abs(fit.loop_sigma_rad - 0.003) < 0.0005 and abs(fit.drift_rad_per_m - 3e-5) < 2e-6
+    assert abs(fit.cycle_sigma_m - 0.1) < 0.015 and abs(fit.drift_per_m - 0.002) < 0.0001
+    assert abs(fit.cycle_sigma_rad - 0.003) < 0.0005 and abs(fit.drift_rad_per_m - 3e-5) < 2e-6
     # twice the drift is seen as twice the drift
     assert abs(fit_drift(_cycles(4000, 0.1, 0.004, 0.003, 3e-5)).drift_per_m - 0.004) < 0.0002
     assert fit_drift(_cycles(9, 0.1, 0.002, 0.003, 3e-5)) is None
+    # no drift at all is found as (about) none
+    still = fit_drift(_cycles(4000, 0.1, 0.0, 0.003, 0.0))
+    assert still.drift_per_m < 2e-4 and still.drift_rad_per_m < 3e-6  # a tenth of the drifts above
+    assert abs(still.cycle_sigma_m - 0.1) < 0.01
 
 
 def test_bands_count_every_pair_once_and_the_last_is_open():
@@ -54,7 +59,10 @@ def _two_robot_run(yaw_drift_per_kf: float):
         return SimpleNamespace(name=name, keyframes=SimpleNamespace(ids=ids, frame_index=ids), loops=kfs)
 
     det = SimpleNamespace(pcm_loops={"b": loops + [wrong], "a": loops})
-    run = SimpleNamespace(robots={"a": robot("a", det), "b": robot("b", None)},
+    # b holds the same loops seen from its side (a loop one robot verified enters both robots' sets)
+    mirror = [LoopHypothesis(lp.j, lp.i, inv(lp.T_own_peer), B_odom[lp.j], A[lp.i]) for lp in loops]
+    det_b = SimpleNamespace(pcm_loops={"a": mirror})
+    run = SimpleNamespace(robots={"a": robot("a", det), "b": robot("b", det_b)},
                           truth={"a": SimpleNamespace(gt_world=np.array(A)),
                                  "b": SimpleNamespace(gt_world=np.array(B))})
     return run, loops, wrong
@@ -66,7 +74,8 @@ def test_cycles_come_from_the_true_loops_between_robots_only():
     assert true_loops(loops + [wrong], gt_a, gt_b) == loops
     c = true_pair_cycles(run)
     m = len(loops)
-    assert len(c) == m * (m - 1) // 2  # the wrong loop and the robot's own list are left out
+    # each pair once, though both robots hold it; the wrong loop and the robot's own list are left out
+    assert len(c) == m * (m - 1) // 2
     assert np.allclose(c.error, 0, atol=1e-9)  # exact odometry closes every cycle
     assert np.isclose(c.dist_m.max(), 2 * 64.0)  # the farthest pair: 64 m on each robot
 

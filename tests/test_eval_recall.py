@@ -65,3 +65,21 @@ def test_each_accepted_outlier_is_described_with_its_error_and_its_path_to_the_t
     # the run's own PCM lets none in, and describes none
     strict = pcm_outlier_test(run, PcmParams(), ratio=0.5, intra_min_travel_m=20.0)["intra"]
     assert strict["accepted_outliers"] == [] and strict["outliers_accepted"] == 0
+
+
+def test_an_outlier_between_robots_is_placed_by_the_peer_s_path_and_by_its_cycle():
+    from dslam.core.geometry import se2_to_T
+    from dslam.eval.recall import _described
+
+    A = {k: se2_to_T(10.0 * k, 0.0, 0.0) for k in range(10)}  # own keyframes 10 m apart
+    B = {k: se2_to_T(0.0, 3.0 * k, 0.0) for k in range(10)}  # the peer's 3 m apart, in the same frame
+    true = [LoopHypothesis(i, j, inv(A[i]) @ B[j], A[i], B[j]) for i, j in ((1, 2), (8, 8))]
+    wrong = LoopHypothesis(3, 7, inv(A[3]) @ B[7] @ se2_to_T(5.0, 0.0, 0.0), A[3], B[7])
+    travel = (_path_travel(A), _path_travel(B))
+    o = _described(wrong, "a", "b", true, A, B, *travel)
+    assert np.isclose(o["off_m"], 5.0) and o["own_kf"] == 3 and o["peer_kf"] == 7
+    # to loop (1, 2): 20 m + 15 m of path; to (8, 8): 50 m + 3 m; the nearest is (1, 2)
+    assert np.isclose(o["path_to_nearest_true_m"], 35.0)
+    # the cycle's distance is the displacement on both robots: the same here, the paths being straight
+    assert np.isclose(o["cycle_to_nearest_true_m"], 35.0)
+    assert _described(wrong, "a", "b", [], A, B, *travel)["path_to_nearest_true_m"] is None

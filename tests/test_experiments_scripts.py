@@ -143,6 +143,16 @@ def test_the_cache_takes_an_option_added_since_a_run_at_its_default_only_even_in
     fewer["robots"].pop()
     assert not _same(stored, fewer, cfg) and not _same({**stored, "gone": 1}, new, cfg)
 
+    from pydantic import BaseModel
+
+    class Toy(BaseModel):
+        needed: int
+        extra: int = 1
+
+    toy = Toy(needed=3)
+    assert _same({"needed": 3}, toy.model_dump(mode="json"), toy)
+    assert not _same({"extra": 1}, toy.model_dump(mode="json"), toy)  # a required option: no default
+
 
 def test_a_run_of_another_cache_epoch_is_run_again(tmp_path):
     import common
@@ -238,7 +248,13 @@ def _pcm_draws_on(folder: Path, out: Path) -> None:
     loose = got["sweep"][1]["between"]
     assert loose["injected"] == between["injected"]
     assert loose["outliers_accepted"] >= between["outliers_accepted"]
-    assert got["residuals"]["pairs"] == sum(b["pairs"] for b in got["residuals"]["p95_by_distance"])
+    from dslam.eval.pcm_fit import true_pair_cycles
+    from dslam.results import read_run
+
+    assert got["residuals"]["pairs"] == len(true_pair_cycles(read_run(folder)))
+    text = (out / "pcm_draws.md").read_text()
+    assert "500.00 % |" in text
+    assert "The model against the measured cycles" in text or "Too few pairs" in text
     assert between["per_draw"][0] == own["outliers_accepted"] and len(between["per_draw"]) == 3
     assert between["outliers_accepted"] == sum(between["per_draw"])
     assert between["injected"] == 3 * own["injected"] > 0 and "3 draws" in (out / "pcm_draws.md").read_text()

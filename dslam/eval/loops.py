@@ -23,6 +23,16 @@ def gt_kf_poses(robot: RobotResult, truth: Truth) -> dict[int, np.ndarray]:
     return {int(k): gw[f] for k, f in zip(robot.keyframes.ids, robot.keyframes.frame_index)}
 
 
+def true_loops(loops: list, gt_own: dict[int, np.ndarray], gt_peer: dict[int, np.ndarray],
+               tp_trans_m: float = 1.5, tp_yaw_deg: float = 3.0) -> list:
+    """The loops (:class:`~dslam.loops.pcm.LoopHypothesis`) within ``tp_trans_m`` and ``tp_yaw_deg`` of the
+    truth, as accepted loops are scored; ``gt_own`` and ``gt_peer``: ground-truth ``T_world_lidar`` of
+    each robot's keyframes by id (:func:`gt_kf_poses`)."""
+    return [loop for loop in loops
+            if all(e < b for e, b in zip(planar_error(loop.T_own_peer, inv(gt_own[loop.i]) @ gt_peer[loop.j]),
+                                         (tp_trans_m, tp_yaw_deg)))]
+
+
 def planar_error(T_est: np.ndarray, T_true: np.ndarray) -> tuple[float, float]:
     e = to_xyyaw(inv(T_true) @ T_est)
     return float(np.hypot(e[0], e[1])), float(np.rad2deg(abs(wrap(e[2]))))

@@ -2,10 +2,11 @@
 odometry (:func:`dslam.loops.pcm.cycle_error`), and the drift a metre that explains them.
 
 PCM takes each cycle's error, per axis, as zero-mean Gaussian with variance ``s0^2 + (k d)^2``: ``s0`` the
-two loops' own noise, ``k`` the odometry's drift a metre, ``d`` the distance the cycle covers (m).
-:func:`fit_drift` finds ``s0`` and ``k`` by maximum likelihood, in x and y together and in yaw apart,
-from :func:`true_pair_cycles` of a finished run. Pairs share loops, so they are not independent: the fit
-is a measured scale to set the model beside, not a confidence interval.
+two loops' noise together (``2 loop_sigma^2`` in :class:`~dslam.loops.pcm.PcmParams`), ``k`` the
+odometry's drift a metre, ``d`` the distance the cycle covers (m, the keyframes' displacement on both
+robots, added). :func:`fit_drift` finds ``s0`` and ``k`` by maximum likelihood, in x and y together and in
+yaw apart, from :func:`true_pair_cycles` of a finished run. Pairs share loops, so they are not
+independent: the fit is a measured scale to set the model beside, not a confidence interval.
 """
 
 from __future__ import annotations
@@ -15,10 +16,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 
-from dslam.core.geometry import inv
-from dslam.eval.loops import gt_kf_poses, planar_error
-from dslam.loops.pcm import LoopHypothesis, cycle_error
+from dslam.eval.loops import gt_kf_poses, true_loops
+from dslam.loops.pcm import cycle_error
 from dslam.results.records import Run
+
+MIN_PAIRS = 10  # fewer cycles than this fit nothing
 
 
 @dataclass(frozen=True)
@@ -35,28 +37,21 @@ class Cycles:
 
 @dataclass(frozen=True)
 class DriftFit:
-    """Per axis: ``loop_sigma_m`` and ``loop_sigma_rad``, the constant part (both loops' noise together),
-    and ``drift_per_m`` and ``drift_rad_per_m``, the part a metre of the cycle's distance."""
+    """Per axis: ``cycle_sigma_m`` and ``cycle_sigma_rad``, the constant part (both loops' noise
+    together), and ``drift_per_m`` and ``drift_rad_per_m``, the part a metre of the cycle's distance
+    (0 when the cycles show none)."""
 
     pairs: int
-    loop_sigma_m: float
+    cycle_sigma_m: float
     drift_per_m: float
-    loop_sigma_rad: float
+    cycle_sigma_rad: float
     drift_rad_per_m: float
 
 
-def true_loops(loops: list[LoopHypothesis], gt_own: dict[int, np.ndarray], gt_peer: dict[int, np.ndarray],
-               tp_trans_m: float = 1.5, tp_yaw_deg: float = 3.0) -> list[LoopHypothesis]:
-    """The loops within ``tp_trans_m`` and ``tp_yaw_deg`` of the truth (ground-truth keyframe poses by
-    id), as accepted loops are scored (:mod:`dslam.eval.loops`)."""
-    return [loop for loop in loops
-            if all(e < b for e, b in zip(planar_error(loop.T_own_peer, inv(gt_own[loop.i]) @ gt_peer[loop.j]),
-                                         (tp_trans_m, tp_yaw_deg)))]
-
-
 def true_pair_cycles(run: Run, tp_trans_m: float = 1.5, tp_yaw_deg: float = 3.0) -> Cycles:
-    """The cycle of every pair of true loops each robot sent to PCM between it and a peer (own loops
-    apart: their odometry enters both sides of the cycle)."""
+    """The cycle of every pair of true loops between two robots, each pair of robots once: from the PCM
+    set of the robot first by name (a loop one robot verified enters both robots' sets). Own loops are
+    left out: their odometry enters both sides of the cycle."""
     dist, err = [], []
     for robot in run.robots.values():
         det = robot.loops
@@ -64,7 +59,7 @@ def true_pair_cycles(run: Run, tp_trans_m: float = 1.5, tp_yaw_deg: float = 3.0)
             continue
         gt_own = gt_kf_poses(robot, run.truth[robot.name])
         for peer, loops in det.pcm_loops.items():
-            if peer == robot.name or peer not in run.truth:
+            if peer <= robot.name or peer not in run.truth:
                 continue
             true = true_loops(loops, gt_own, gt_kf_poses(run.robots[peer], run.truth[peer]),
                               tp_trans_m, tp_yaw_deg)
@@ -78,27 +73,27 @@ def true_pair_cycles(run: Run, tp_trans_m: float = 1.5, tp_yaw_deg: float = 3.0)
 
 def fit_drift(cycles: Cycles) -> DriftFit | None:
     """Maximum-likelihood ``s0`` and ``k`` (module docstring) for translation (x and y) and yaw; None with
-    fewer than 10 pairs."""
-    if len(cycles) < 10:
+    fewer than :data:`MIN_PAIRS` pairs or when the search does not converge."""
+    if len(cycles) < MIN_PAIRS:
         return None
     d = cycles.dist_m
 
-    def fit(components: np.ndarray, start: tuple[float, float]) -> tuple[float, float]:
+    def fit(components: np.ndarray, start: tuple[float, float]) -> tuple[float, float] | None:
         sq = (components**2).sum(1)
         n = components.shape[1]
 
-        def nll(theta):
-            s0, k = np.exp(theta)
-            var = s0**2 + (k * d) ** 2
+        def nll(theta):  # log s0 (s0 > 0), and k itself: a drift of 0 is reachable
+            var = np.exp(2 * theta[0]) + (theta[1] * d) ** 2
             return 0.5 * float(np.sum(sq / var + n * np.log(var)))
 
-        s0, k = np.exp(minimize(nll, np.log(start), method="Nelder-Mead",
-                                options={"xatol": 1e-4, "fatol": 1e-6, "maxiter": 2000}).x)
-        return float(s0), float(k)
+        res = minimize(nll, np.array([np.log(start[0]), start[1]]), method="Nelder-Mead",
+                       options={"xatol": 1e-7, "fatol": 1e-7, "maxiter": 4000})
+        return (float(np.exp(res.x[0])), abs(float(res.x[1]))) if res.success else None
 
-    s_t, k_t = fit(cycles.error[:, :2], (0.2, 0.003))
-    s_r, k_r = fit(cycles.error[:, 2:], (0.005, 3e-5))
-    return DriftFit(len(cycles), s_t, k_t, s_r, k_r)
+    trans, yaw = fit(cycles.error[:, :2], (0.2, 0.003)), fit(cycles.error[:, 2:], (0.005, 3e-5))
+    if trans is None or yaw is None:
+        return None
+    return DriftFit(len(cycles), trans[0], trans[1], yaw[0], yaw[1])
 
 
 def percentiles_by_distance(cycles: Cycles, edges_m: tuple[float, ...] = (0, 50, 200, 500, 1000, np.inf),
@@ -112,7 +107,6 @@ def percentiles_by_distance(cycles: Cycles, edges_m: tuple[float, ...] = (0, 50,
         sel = (cycles.dist_m >= lo) & (cycles.dist_m < hi)
         if sel.any():
             out.append({"from_m": float(lo), "to_m": None if np.isinf(hi) else float(hi),
-                        "pairs": int(sel.sum()),
-                        "trans_m": float(np.percentile(t[sel], q)),
+                        "pairs": int(sel.sum()), "trans_m": float(np.percentile(t[sel], q)),
                         "yaw_deg": float(np.percentile(yaw[sel], q))})
     return out

@@ -13,10 +13,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dslam.core.geometry import inv
-from dslam.eval.loops import gt_kf_poses, planar_error
-from dslam.eval.pcm_fit import true_loops
+from dslam.eval.loops import gt_kf_poses, planar_error, true_loops
 from dslam.loops.detector import LoopParams, PlaceDescriptor, best_match
-from dslam.loops.pcm import LoopHypothesis, Pcm, PcmParams
+from dslam.loops.pcm import LoopHypothesis, Pcm, PcmParams, cycle_error
 from dslam.loops.se2 import from_xyyaw, to_xyyaw
 from dslam.place.database import DescriptorDB, make_recognizer
 from dslam.results.records import Run
@@ -134,13 +133,17 @@ class _Tally:
 
 def _described(loop: LoopHypothesis, robot: str, peer: str, true: list[LoopHypothesis], gt_own: dict,
                gt_peer: dict, own_travel: dict[int, float], peer_travel: dict[int, float]) -> dict:
-    """An accepted outlier: its keyframes, how far it is off the truth (m, deg), and the path (m, both
-    robots' added) to the nearest true loop in its set, where the drift PCM allows over that path hid it."""
+    """An accepted outlier: its keyframes; how far it is off the truth (m, deg; ``gt_own``, ``gt_peer``:
+    ground-truth ``T_world_lidar`` by keyframe); from the nearest true loop of its set, the distance the
+    cycle with it covers (``cycle_to_nearest_true_m``, what PCM weighs the drift by) and the path on both
+    robots, added (``path_to_nearest_true_m``, from the keyframes' path lengths in ``own_travel`` and
+    ``peer_travel``: a peer's is added up over the submaps received)."""
     off_m, off_deg = planar_error(loop.T_own_peer, inv(gt_own[loop.i]) @ gt_peer[loop.j])
-    near = min((abs(own_travel[loop.i] - own_travel[t.i]) + abs(peer_travel[loop.j] - peer_travel[t.j])
+    cycle = min((cycle_error(loop, t)[1] for t in true), default=None)
+    path = min((abs(own_travel[loop.i] - own_travel[t.i]) + abs(peer_travel[loop.j] - peer_travel[t.j])
                 for t in true), default=None)
     return {"robot": robot, "peer": peer, "own_kf": loop.i, "peer_kf": loop.j, "off_m": off_m,
-            "off_deg": off_deg, "path_to_nearest_true_m": near}
+            "off_deg": off_deg, "cycle_to_nearest_true_m": cycle, "path_to_nearest_true_m": path}
 
 
 def _path_travel(own_poses: dict[int, np.ndarray]) -> dict[int, float]:

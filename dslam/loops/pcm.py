@@ -27,12 +27,16 @@ class PcmParams(BaseModel):
     confidence: float = Field(0.99, gt=0, lt=1)
     loop_sigma_m: float = Field(0.3, gt=0)
     loop_sigma_rad: float = Field(0.02, gt=0)
-    # Standard deviations per metre, in each of x and y and in yaw. 0.5 %: KISS-ICP's drift on the real
-    # KITTI-08 scans (0.82 % mean translational error in 3D over 100-800 m, published), per axis (the mean
-    # norm of an isotropic 3D Gaussian is 1.6 sigma); the cycles of true loops between robots on simulated
-    # KITTI-08 under `realism: kitti` fit 0.15 % and 2.3e-5 rad a metre (experiments/pcm_draws.py).
-    drift_per_m: float = Field(0.005, ge=0, description="odometry translation drift per metre travelled")
-    drift_rad_per_m: float = Field(0.0003, ge=0, description="odometry yaw drift per metre travelled")
+    # Standard deviations a metre, in each of x and y and in yaw, of the distance a cycle covers (the
+    # keyframes' displacement on both robots, added) or, for the own-loop gate, of the path travelled.
+    # 0.5 %: KISS-ICP's drift on the real KITTI-08 scans (0.82 % mean translational error in 3D over
+    # 100-800 m, published), per axis (the mean norm of an isotropic 3D Gaussian is 1.6 sigma). That
+    # errs loose twice: (k (d1 + d2))^2 exceeds two robots' independent k^2 (d1^2 + d2^2), and KITTI's
+    # figure holds the position error heading error causes, which the yaw term counts again. The cycles
+    # of true loops between robots on simulated KITTI-08 under `realism: kitti` fit 0.14 % and 2.1e-5
+    # rad a metre (experiments/pcm_draws.py, docs/loops.md).
+    drift_per_m: float = Field(0.005, ge=0, description="odometry drift per metre in x and in y")
+    drift_rad_per_m: float = Field(0.0003, ge=0, description="odometry yaw drift per metre")
     min_clique: int = Field(2, ge=1, description="loops are accepted once this many agree")
 
 
