@@ -424,9 +424,12 @@ verified candidate.
   traffic (24.2 ms), 44.7 without; `ideal` 48.4 and 56.9 (its row with traffic, the first to run, 8 %
   below 5ffab5f's: the machine's drift between runs). bench_sim.md is this run. The two laser blocks
   (a22cc11) cost 1.007x the median of evenly spaced lasers (29.46 against 29.26 ms, two processes
-  alternating frame by frame over 200 frames of the `kitti` world with traffic, at bd6488a); bench_sim.md
-  was not run again: that hour it gave HEAD 33.5 scans/s under `kitti`, and the side-by-side rendered
-  2317a2e's own tree as slowly as HEAD (32.94 against 33.21 ms, the same scans bit for bit).
+  alternating frame by frame over 200 frames of the `kitti` world with traffic, at bd6488a). The
+  benchmark at 0473cfb (the same simulator), three runs one after the other on a quiet machine: `kitti`
+  with traffic 38.5, 38.3 and 41.5 scans/s (median 38.5, 26.0 ms), without 39.9, 40.8 and 43.6; `ideal`
+  with traffic 47.3, 50.7 and 46.7. bench_sim.md is the first. **The median is under the goal of 40**:
+  the layout's 0.7 % does not explain the 7 % below 2317a2e's single run, the machine's spread between
+  runs (38.3-41.5) does, and the goal has no margin over it.
 - **The HDL-64E's two laser blocks** (issue 15, a22cc11, `dataset.sim.sensor.block_split_deg`;
   [realism.md](#realismmd): `python experiments/realism.py --no-effects --workers 2 --set
   odometry.registration.max_num_threads=1`, then the two rows on 08 by `--effects "two laser
@@ -441,17 +444,22 @@ verified candidate.
   -> 0.50, 04 0.89 -> 0.62, 05 0.47 -> 0.45, 06 0.62 -> 0.50, 07 0.34 -> 0.28, 09 1.09 -> 0.77, 10 0.71 ->
   0.64. 01, a motorway that this world lines with a suburb, is still 2.5 times its published figure. The
   horizontal part is 0.19-0.40 % on every sequence, 0.28 % on average. A scan holds 116-119k points
-  (118-121k before). On 08, switched off alone: per-laser calibration 0.37 (-0.14), the two blocks
-  (lasers evenly spaced) 0.68 (+0.17; 0.63 in the table of an earlier commit). On the flat road
+  (118-121k before). On 08 (0.51 % with everything on), switched off alone
+  ([realism.md](#realismmd); the ten rows after the first two run at 2632fe7, the same simulator):
+  per-laser calibration 0.37 (-0.14), the two blocks (lasers evenly spaced) 0.68 (+0.17), footprint
+  noise 0.34 (-0.18), mixed returns 0.33 (-0.18), suburb content 0.38 (-0.13), canopy penetration 0.40
+  (-0.12), the detection level 0.40 (-0.11), the rolling sweep 0.48 (-0.04), parked cars changing 0.50
+  (-0.02), the vertical-angle error 0.51 (0.00); rough-surface backscatter off 0.81 (+0.30). The
+  horizontal part falls most without footprint noise (0.33 -> 0.14 %) and mixed returns (0.17 %). On the flat road
   ([flat_drift.md](#flat_driftmd),
   `python experiments/flat_drift.py --workers 1`) `kitti` climbs 1.06 % of the distance with 1588 ground
   returns beyond 30 m a scan, against 1.21 % and 1040 with the lasers evenly spaced. The bullets below,
   down to "Not the world", were measured with the lasers evenly spaced.
-- **The effects one at a time on 08** (issue 15's rows that were missing; runs at 0d34fc8 in two calls of
+- **The effects one at a time on 08, lasers evenly spaced** (runs at 0d34fc8 in two calls of
   `python experiments/realism.py --workers 2 --sequences 08 --effects "NAME,..." --set
-  odometry.registration.max_num_threads=1`, the table by `--cached-only`:
-  [realism_08_effects/realism.md](results/realism_08_effects/realism.md)): 0.63 % with everything on
-  (0.63 in [realism.md](#realismmd), an earlier commit). Switched off one at a time: per-laser
+  odometry.registration.max_num_threads=1`; the table was `realism_08_effects/realism.md` until its
+  rows were run on the two blocks, now in [realism.md](#realismmd)): 0.63 % with everything on.
+  Switched off one at a time: per-laser
   calibration 0.42 (-0.21), the detection level 0.43 (-0.20), suburb content 0.51 (-0.12), mixed returns
   0.50 (-0.13), canopy penetration 0.55 (-0.08), parked cars changing 0.60 (-0.03); rough-surface
   backscatter off 1.01 (+0.38), as on 04. The rows of the vertical-angle error (0.62), the rolling sweep
