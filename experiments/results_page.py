@@ -445,13 +445,13 @@ verified candidate.
   0.64. 01, a motorway that this world lines with a suburb, is still 2.5 times its published figure. The
   horizontal part is 0.19-0.40 % on every sequence, 0.28 % on average. A scan holds 116-119k points
   (118-121k before). On 08 (0.51 % with everything on), switched off alone
-  ([realism.md](#realismmd); the ten rows after the first two run at 2632fe7, the same simulator):
+  ([realism.md](#realismmd); all rows but the first two below run at 2632fe7, the same simulator):
   per-laser calibration 0.37 (-0.14), the two blocks (lasers evenly spaced) 0.68 (+0.17), footprint
   noise 0.34 (-0.18), mixed returns 0.33 (-0.18), suburb content 0.38 (-0.13), canopy penetration 0.40
   (-0.12), the detection level 0.40 (-0.11), the rolling sweep 0.48 (-0.04), parked cars changing 0.50
   (-0.02), the vertical-angle error 0.51 (0.00); rough-surface backscatter off 0.81 (+0.30). The
-  horizontal part falls most without footprint noise (0.33 -> 0.14 %) and mixed returns (0.17 %). On the flat road
-  ([flat_drift.md](#flat_driftmd),
+  horizontal part falls most without footprint noise (0.33 -> 0.14 %) and mixed returns (0.17 %). On
+  the flat road ([flat_drift.md](#flat_driftmd),
   `python experiments/flat_drift.py --workers 1`) `kitti` climbs 1.06 % of the distance with 1588 ground
   returns beyond 30 m a scan, against 1.21 % and 1040 with the lasers evenly spaced. The bullets below,
   down to "Not the world", were measured with the lasers evenly spaced.
