@@ -159,7 +159,11 @@ between robots and 5 own, none false. The same at 07e1870 (measured loop heights
 ATE 3.08 / 1.88 / 3.42 m, 2.90 m over all three, against 3.30 / 1.46 / 4.05 m and 3.17 m for odometry
 placed alike; 76 loops between robots and 7 own, none false; recall@1 between robots 0.894 on 47
 queries (own paths 0.53 on 15, offline 0.69), PCM with 30 % outliers 0 of 24 accepted; r2 joins at
-111.7 s.
+111.7 s. At 1f8b79e (the two laser blocks, PCM at 0.5 %; the same command, `--out
+/work/runs/three_R`): joint ATE 3.13 / 1.13 / 2.43 m, 2.45 m over all three, against 3.30 / 1.16 /
+3.58 m and 2.93 m for odometry placed alike; 88 loops between robots and 5 own, none false; recall@1
+between robots 0.85, own paths 0.50; PCM with 30 % outliers 0 of 26 accepted; r2 joins at 111.4 s,
+through r1.
 
 GNSS on `kitti` ([gnss.md](#gnssmd); its first rows at commit 4d9fd68, the settled rows at 428beac):
 RTK with loops gives joint ATE 0.05 / 0.05 m with `comm.pose: settled` (each fix re-sent with its
