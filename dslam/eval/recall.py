@@ -103,7 +103,6 @@ def pcm_outlier_test(run: Run, params: PcmParams, ratio: float = 0.3, seed: int 
             is_true = [mixed[k][1] for k in order]
             t = tally[intra]
             t.injected += n_out
-            t.outliers_accepted += sum(1 for v in kept if not is_true[v])
             peer_travel = travel if intra else _path_travel(peer_poses)
             t.accepted += [_described(fresh.loops[v], robot.name, peer, true, gt_own, gt_peer, travel,
                                       peer_travel) for v in sorted(kept) if not is_true[v]]
@@ -112,7 +111,7 @@ def pcm_outlier_test(run: Run, params: PcmParams, ratio: float = 0.3, seed: int 
 
     def report(t: _Tally):
         return {"ratio": ratio, "true_loops": t.true_loops, "injected": t.injected,
-                "outliers_accepted": t.outliers_accepted, "accepted_outliers": t.accepted,
+                "outliers_accepted": len(t.accepted), "accepted_outliers": t.accepted,
                 "true_kept_share": t.true_kept / t.true_loops if t.true_loops else None}
 
     intra = {**report(tally[True]), "stopped_by_odometry": tally[True].stopped_by_odometry}
@@ -124,7 +123,6 @@ class _Tally:
     """What the outlier test counts for one kind of loop (between robots, or own)."""
 
     injected: int = 0
-    outliers_accepted: int = 0
     true_loops: int = 0
     true_kept: int = 0
     stopped_by_odometry: int = 0  # own loops only: the detector's odometry gate stopped them
