@@ -42,6 +42,11 @@ RUNS = ROOT / "results" / "experiments"
 # 14: the kitti sensor's lasers in the HDL-64E's two blocks (dataset.sim.sensor.block_split_deg, issue 15):
 #     a key new runs carry at a value other than its default.
 CACHE_EPOCH = 14
+# Sections nothing reads while they are switched off: the robot builds a null component for each and the
+# evaluation skips it (dslam.robot.robot, dslam.eval.evaluate). A run with one of them off matches a
+# config that holds other settings there, if it is off there too (tests/test_pipeline.py checks the run
+# is the same). Not the back end: its reference robot is read either way.
+UNREAD_WHEN_OFF = ("loops", "mapping")
 
 
 @dataclass
@@ -85,7 +90,8 @@ def cached(c: Condition, root: Path) -> dict | None:
         return None
     stored = json.loads((out / "resolved.json").read_text())
     cfg = _config(c)
-    if stored.pop("_cache_epoch", 1) != CACHE_EPOCH or not _same(stored, cfg.model_dump(mode="json"), cfg):
+    new = cfg.model_dump(mode="json")
+    if stored.pop("_cache_epoch", 1) != CACHE_EPOCH or not _same(*_read_parts(stored, new), cfg):
         return None
     return json.loads((out / "summary.json").read_text())
 
@@ -107,6 +113,17 @@ def reuse(c: Condition, root: Path) -> dict | None:
             link.symlink_to(other.parent.resolve(), target_is_directory=True)
             return s
     return None
+
+
+def _read_parts(stored: dict, new: dict) -> tuple[dict, dict]:
+    """The two dumped configs without what the runs do not read: of a section in ``UNREAD_WHEN_OFF``
+    switched off in both, only its switch is kept."""
+    stored, new = dict(stored), dict(new)
+    for key in UNREAD_WHEN_OFF:
+        off = [isinstance(c, dict) and c.get("enabled") is False for c in (stored.get(key), new.get(key))]
+        if all(off):
+            stored[key], new[key] = {"enabled": False}, {"enabled": False}
+    return stored, new
 
 
 def _same(stored, new, model: BaseModel | list | None = None) -> bool:

@@ -168,6 +168,29 @@ def test_a_run_of_another_cache_epoch_is_run_again(tmp_path):
     assert common.cached(c, tmp_path) == {}
 
 
+def test_the_cache_passes_over_the_settings_of_a_part_switched_off_in_both_runs_only(tmp_path):
+    import common
+
+    def stored_as(*overrides):  # a finished run of these overrides, as the cache finds it
+        c = common.Condition("run", _tiny_config(tmp_path), list(overrides))
+        (tmp_path / "run").mkdir(exist_ok=True)
+        (tmp_path / "run" / "summary.json").write_text("{}")
+        (tmp_path / "run" / "resolved.json").write_text(json.dumps({"_cache_epoch": common.CACHE_EPOCH,
+                                                                    **common._resolved(c)}))
+
+    def found(*overrides):
+        return common.cached(common.Condition("run", _tiny_config(tmp_path), list(overrides)), tmp_path)
+
+    off = ["loops.enabled=false", "mapping.enabled=false", "backend.enabled=false"]
+    stored_as(*off, "loops.pcm.drift_per_m=0.01", "mapping.points.voxel_m=0.5")
+    assert found(*off) == {}  # nothing of either is read while they are off
+    assert found(*off, "loops.pcm.drift_per_m=0.02", "mapping.clear_above_m=0.3") == {}
+    assert found(*off, "backend.reference=r1") is None  # read even with the back end off: not passed over
+    assert found(*off[1:], "loops.pcm.drift_per_m=0.01", "mapping.points.voxel_m=0.5") is None  # loops on
+    stored_as("loops.pcm.drift_per_m=0.01")  # on: its settings count
+    assert found() is None and found("loops.pcm.drift_per_m=0.01") == {}
+
+
 def test_gnss_on_a_tiny_input(tmp_path):
     import gnss
 

@@ -88,3 +88,31 @@ def test_the_team_s_steps_may_use_every_core_and_the_caller_s_setting_is_restore
     monkeypatch.setattr(Team, "run", lambda self, *a: seen.append(current_threads()) or original(self, *a))
     Pipeline(load_config(_config(tmp_path)), tmp_path / "out").run()
     assert seen == [len(os.sched_getaffinity(0))] and current_threads() == 1
+
+
+def test_the_settings_of_a_part_switched_off_change_nothing_of_the_run(tmp_path):
+    """What experiments/common.UNREAD_WHEN_OFF lets the cache rely on: with loops and mapping off, their
+    other settings are never read. Two runs of one config agree to about 1e-15 m, not bit for bit."""
+    import numpy as np
+
+    other = ["loops.pcm.drift_per_m=0.03", "loops.intra.min_travel_m=5", "loops.ring.n_angles=60",
+             "loops.tilt_from_ground=false", "mapping.points.voxel_m=1.0",
+             "mapping.motion_filter.window_frames=4", "mapping.motion_filter.far_m=null",
+             "mapping.cross_robot=false"]
+    assert load_config(_config(tmp_path), other).loops.pcm.drift_per_m == 0.03  # the settings take
+
+    def rounded(v):  # the summary without its timings, its numbers to 1e-9
+        if isinstance(v, dict):
+            return {k: rounded(x) for k, x in v.items() if not k.endswith(("_ms", "_s")) and k != "timing"}
+        if isinstance(v, list):
+            return [rounded(x) for x in v]
+        return round(v, 9) if isinstance(v, float) else v
+
+    runs = []
+    for k, overrides in enumerate(([], other)):
+        summary = Pipeline(load_config(_config(tmp_path), overrides), tmp_path / f"out{k}").run()
+        runs.append((rounded(summary), read_run(tmp_path / f"out{k}").robots["solo"]))
+    (a, ra), (b, rb) = runs
+    for name in ("odometry", "corrected"):
+        assert np.allclose(getattr(ra, name), getattr(rb, name), rtol=0, atol=1e-9), name
+    assert a == b and a["robots"]["solo"]["frames"] == 25
