@@ -214,7 +214,9 @@ on frames 100-400. Eq. 5 then cleared mostly building walls, parked cars and hed
 street lands a metre onto them ([eq5_margin.md](#eq5_marginmd)); it now keeps two cells from the
 peer's obstacles. The demo's map at 2149495: 90.8 / 92.7 % of the dynamic points and 1.01 / 0.92 % of
 the static ones removed with eq. 5 (0.98 / 0.90 % frame to frame), against 90.5 / 92.4 % and 1.15 /
-1.02 % before, with the same loops and trajectories.
+1.02 % before, with the same loops and trajectories. With the lasers in the HDL-64E's two blocks
+(a22cc11; the table above, at d4476e0) the filter removes 0.82 % and 94.5 % here and 0.97 % and 89.4 %
+on frames 100-400.
 
 [Repeatability](#repeatabilitymd) is now on `kitti`: 12 robot runs, mean joint ATE 0.475 m, variance
 0.042, 95 % CI [0.345, 0.605], beside the paper's 0.550 m [0.440, 0.660] on real KITTI-08; under
