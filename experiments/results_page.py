@@ -221,9 +221,9 @@ on frames 100-400.
 [Repeatability](#repeatabilitymd) is now on `kitti`: 12 robot runs, mean joint ATE 0.475 m, variance
 0.042, 95 % CI [0.345, 0.605], beside the paper's 0.550 m [0.440, 0.660] on real KITTI-08; under
 `ideal` it was 0.253 m [0.235, 0.271], since drift then hardly grew with the segment's length (both at
-issue 15's code). The ablation (two of its four conditions) and the DiSCo-like comparison ran on `kitti`
-at commit d94f6cd, before issue 16's back-end changes; the rest of this section is on `realism: ideal`
-(the code as of issue 14).
+issue 15's code). The ablation (all four conditions) and the DiSCo-like comparison ran on `kitti` at
+d4476e0, their sliding-window 2.5D run being the demo's at d05cbb7; the rest of this section is on
+`realism: ideal` (the code as of issue 14).
 
 ### realism: ideal
 
@@ -525,11 +525,19 @@ verified candidate.
 - **Place recognition on the quick windows** (`python experiments/pr_curves.py --config
   configs/kitti08_quick.yaml`, 143 queries, 88 with a revisit, as committed in b97c007): area under the PR
   curve 0.876 for RING against 0.726 for Scan Context.
-- **Ablation, 2D submaps**: r1 never accepts a loop of its own, so it never joins the shared frame and the
-  team has no joint result; the paper too reports loop failures with 2D submaps.
-- **DiSCo-SLAM-like configuration**: on this run it does better for r0 than the proposed configuration, the
-  opposite of the paper's real-data result. Scan Context's 62 loops are spread differently from RING's 85,
-  and the global optimiser spreads their correction over the whole trajectory.
+- **Ablation on `kitti`** (all four conditions at d4476e0): 2D submaps find 12 loops against 74-76 with
+  2.5D, and the map's landmark error is 0.35 m against 0.20-0.25 m; both robots now join the shared frame
+  with 2D too (at d94f6cd r1 never did). The localisation error (the joint ATE, mean of the two robots)
+  is 2.45 m with 2D, 2.34 m for the global optimiser and 2.40 m for the sliding window with 2.5D. So the
+  sliding window is not better than the global baseline, as it is in the paper's rows: the baseline here
+  is the full graph, which a window can only approach, and with 2D the window's global pass (a loop
+  reaching outside it) brings it to the same result to the centimetre. Its late steps cost more than the
+  global graph's (8.5-18 against 1.7-6.1 ms over the last tenth), those global passes included.
+- **DiSCo-SLAM-like configuration** (at d4476e0): the proposed configuration is now better on both
+  robots, 2.98 / 1.82 m against 3.07 / 1.91 m joint ATE, with 76 loops against Scan Context's 34. At
+  d94f6cd (before issue 16) it was the other way for r0 (3.77 against 3.61 m). The margins are 3-5 %,
+  a little more than the p10-p90 spread of a run's joint ATE over the loops it happens to hold (2-3 %
+  each way, [joint_spread.md](#joint_spreadmd), at older code).
 - **Grid merging** ([bench_merge.md](#bench_mergemd)): SMM's failures are near misses of 1-2 degrees and a
   few wrong rotations; SMM + ACO succeeds as often as SMM (ACO refines x and y only, at SMM's
   rotation); ACO's gain in Lee's accuracy index is small and barely depends on the number of ants, as in
