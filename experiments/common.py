@@ -44,8 +44,9 @@ RUNS = ROOT / "results" / "experiments"
 CACHE_EPOCH = 14
 # Sections nothing reads while they are switched off: the robot builds a null component for each and the
 # evaluation skips it (dslam.robot.robot, dslam.eval.evaluate). A run with one of them off matches a
-# config that holds other settings there, if it is off there too (tests/test_pipeline.py checks the run
-# is the same). Not the back end: its reference robot is read either way.
+# config that holds other settings there, if it is off there too (tests/test_pipeline.py checks that a
+# two-robot run is the same with some of them set otherwise). Not the back end: its reference robot is
+# read either way.
 UNREAD_WHEN_OFF = ("loops", "mapping")
 
 
@@ -91,7 +92,7 @@ def cached(c: Condition, root: Path) -> dict | None:
     stored = json.loads((out / "resolved.json").read_text())
     cfg = _config(c)
     new = cfg.model_dump(mode="json")
-    if stored.pop("_cache_epoch", 1) != CACHE_EPOCH or not _same(*_read_parts(stored, new), cfg):
+    if stored.pop("_cache_epoch", 1) != CACHE_EPOCH or not _same(*_without_unread_parts(stored, new), cfg):
         return None
     return json.loads((out / "summary.json").read_text())
 
@@ -115,13 +116,13 @@ def reuse(c: Condition, root: Path) -> dict | None:
     return None
 
 
-def _read_parts(stored: dict, new: dict) -> tuple[dict, dict]:
+def _without_unread_parts(stored: dict, new: dict) -> tuple[dict, dict]:
     """The two dumped configs without what the runs do not read: of a section in ``UNREAD_WHEN_OFF``
     switched off in both, only its switch is kept."""
     stored, new = dict(stored), dict(new)
     for key in UNREAD_WHEN_OFF:
-        off = [isinstance(c, dict) and c.get("enabled") is False for c in (stored.get(key), new.get(key))]
-        if all(off):
+        parts = (stored.get(key), new.get(key))
+        if all(isinstance(part, dict) and part.get("enabled") is False for part in parts):
             stored[key], new[key] = {"enabled": False}, {"enabled": False}
     return stored, new
 

@@ -530,14 +530,14 @@ verified candidate.
   with 2D too (at d94f6cd r1 never did). The localisation error (the joint ATE, mean of the two robots)
   is 2.45 m with 2D, 2.34 m for the global optimiser and 2.40 m for the sliding window with 2.5D. So the
   sliding window is not better than the global baseline, as it is in the paper's rows: the baseline here
-  is the full graph, which a window can only approach, and with 2D the window's global pass (a loop
-  reaching outside it) brings it to the same result to the centimetre. Its late steps cost more than the
-  global graph's (8.5-18 against 1.7-6.1 ms over the last tenth), those global passes included.
+  is the full graph, which a window can only approach. With 2D the two agree to 0.4 mm in joint ATE
+  (3.0520 / 1.8404 against 3.0519 / 1.8400 m), most likely since the window's global pass answers for
+  every keyframe at the end of the data once a loop has reached outside the window.
 - **DiSCo-SLAM-like configuration** (at d4476e0): the proposed configuration is now better on both
   robots, 2.98 / 1.82 m against 3.07 / 1.91 m joint ATE, with 76 loops against Scan Context's 34. At
-  d94f6cd (before issue 16) it was the other way for r0 (3.77 against 3.61 m). The margins are 3-5 %,
-  a little more than the p10-p90 spread of a run's joint ATE over the loops it happens to hold (2-3 %
-  each way, [joint_spread.md](#joint_spreadmd), at older code).
+  d94f6cd (before issue 16) it was the other way for r0 (3.77 against 3.61 m). The margins, 3 % (r0) and 5 %
+  (r1), are about the p10-p90 spread of a run's joint ATE over the loops it happens to hold (2-3 % each
+  way, [joint_spread.md](#joint_spreadmd), at older code): not clearly beyond it.
 - **Grid merging** ([bench_merge.md](#bench_mergemd)): SMM's failures are near misses of 1-2 degrees and a
   few wrong rotations; SMM + ACO succeeds as often as SMM (ACO refines x and y only, at SMM's
   rotation); ACO's gain in Lee's accuracy index is small and barely depends on the number of ants, as in

@@ -189,6 +189,12 @@ def test_the_cache_passes_over_the_settings_of_a_part_switched_off_in_both_runs_
     assert found(*off[1:], "loops.pcm.drift_per_m=0.01", "mapping.points.voxel_m=0.5") is None  # loops on
     stored_as("loops.pcm.drift_per_m=0.01")  # on: its settings count
     assert found() is None and found("loops.pcm.drift_per_m=0.01") == {}
+    stored_as(*off, "loops.pcm.drift_per_m=0.01")
+    run = tmp_path / "run" / "resolved.json"
+    old = json.loads(run.read_text())
+    del old["loops"]["enabled"]  # a run whose section had no switch: not known to be off
+    run.write_text(json.dumps(old))
+    assert found(*off) is None
 
 
 def test_gnss_on_a_tiny_input(tmp_path):

@@ -92,14 +92,18 @@ def test_the_team_s_steps_may_use_every_core_and_the_caller_s_setting_is_restore
 
 def test_the_settings_of_a_part_switched_off_change_nothing_of_the_run(tmp_path):
     """What experiments/common.UNREAD_WHEN_OFF lets the cache rely on: with loops and mapping off, their
-    other settings are never read. Two runs of one config agree to about 1e-15 m, not bit for bit."""
+    other settings are never read, on a team of two that exchange submaps. Two runs of one config agree to
+    about 1e-15 m, not bit for bit."""
     import numpy as np
 
+    from tests.test_cli import _tiny_config
+
+    off = ["loops.enabled=false", "mapping.enabled=false", "eval.plot=false"]
     other = ["loops.pcm.drift_per_m=0.03", "loops.intra.min_travel_m=5", "loops.ring.n_angles=60",
-             "loops.tilt_from_ground=false", "mapping.points.voxel_m=1.0",
+             "loops.tilt_from_ground=false", "loops.verify=both", "mapping.points.voxel_m=1.0",
              "mapping.motion_filter.window_frames=4", "mapping.motion_filter.far_m=null",
-             "mapping.cross_robot=false"]
-    assert load_config(_config(tmp_path), other).loops.pcm.drift_per_m == 0.03  # the settings take
+             "mapping.cross_robot=false", "mapping.points.peer_columns=false"]
+    assert load_config(_tiny_config(tmp_path), off + other).loops.pcm.drift_per_m == 0.03  # they take
 
     def rounded(v):  # the summary without its timings, its numbers to 1e-9
         if isinstance(v, dict):
@@ -109,10 +113,11 @@ def test_the_settings_of_a_part_switched_off_change_nothing_of_the_run(tmp_path)
         return round(v, 9) if isinstance(v, float) else v
 
     runs = []
-    for k, overrides in enumerate(([], other)):
-        summary = Pipeline(load_config(_config(tmp_path), overrides), tmp_path / f"out{k}").run()
-        runs.append((rounded(summary), read_run(tmp_path / f"out{k}").robots["solo"]))
+    for k, overrides in enumerate((off, off + other)):
+        summary = Pipeline(load_config(_tiny_config(tmp_path), overrides), tmp_path / f"out{k}").run()
+        runs.append((rounded(summary), read_run(tmp_path / f"out{k}").robots))
     (a, ra), (b, rb) = runs
-    for name in ("odometry", "corrected"):
-        assert np.allclose(getattr(ra, name), getattr(rb, name), rtol=0, atol=1e-9), name
-    assert a == b and a["robots"]["solo"]["frames"] == 25
+    assert sorted(ra) == ["r0", "r1"] and a["bandwidth"] == b["bandwidth"] and a == b
+    for robot in ra:
+        for name in ("odometry", "corrected"):
+            assert np.allclose(getattr(ra[robot], name), getattr(rb[robot], name), rtol=0, atol=1e-9), name
