@@ -499,7 +499,10 @@ verified candidate.
   draw. 01 drifts 1.40-2.51 % (median 2.06 %; the default seed 800, 2.16 %), 04 0.47-1.02 % (median
   0.84 %; 800, 0.86 %). Every draw ends above the truth (01: 152-264 m), though a draw's per-laser
   elevation errors bend the ground up in some and down in others: the default sensor is a typical one, and
-  no draw brings 01 within a factor of 2.
+  no draw brings 01 within a factor of 2. Run again with the two laser blocks (at d4476e0, the table now
+  in [sensor_draws.md](#sensor_drawsmd)): 01 1.13-2.19 % (median 1.70 %; seed 800, 1.56 %), 04
+  0.47-0.91 % (median 0.70 %; 800, 0.62 %), every draw 120-230 m above the truth at the end of 01; one of
+  the seven (seed 803) brings 01 within a factor of 2, at 1.13 %.
 - **Not the world** (`python experiments/flat_drift.py --workers 2`, at 775ddc1, with the lasers evenly
   spaced; [flat_drift.md](#flat_driftmd) is now a22cc11's run, whose `kitti, lasers evenly spaced` row is
   this `kitti` row to the digit): 479 m straight over an exact plane lined with boxes and poles, so no
