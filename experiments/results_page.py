@@ -218,10 +218,10 @@ the static ones removed with eq. 5 (0.98 / 0.90 % frame to frame), against 90.5 
 (a22cc11; the table above, at d4476e0) the filter removes 0.82 % and 94.5 % here and 0.97 % and 89.4 %
 on frames 100-400.
 
-[Repeatability](#repeatabilitymd) is now on `kitti`: 12 robot runs, mean joint ATE 0.475 m, variance
-0.042, 95 % CI [0.345, 0.605], beside the paper's 0.550 m [0.440, 0.660] on real KITTI-08; under
-`ideal` it was 0.253 m [0.235, 0.271], since drift then hardly grew with the segment's length (both at
-issue 15's code). The ablation (all four conditions) and the DiSCo-like comparison ran on `kitti` at
+[Repeatability](#repeatabilitymd) is on `kitti`: 12 robot runs at d4476e0 (the two laser blocks,
+issue 16's back end), mean joint ATE 0.497 m, variance 0.038, 95 % CI [0.373, 0.621], beside the
+paper's 0.550 m [0.440, 0.660] on real KITTI-08 (at 3230bdd, lasers evenly spaced: 0.475 m [0.345,
+0.605]; under `ideal` 0.253 m [0.235, 0.271], since drift then hardly grew with the segment's length). The ablation (all four conditions) and the DiSCo-like comparison ran on `kitti` at
 d4476e0, their sliding-window 2.5D run being the demo's at d05cbb7; the rest of this section is on
 `realism: ideal` (the code as of issue 14).
 
