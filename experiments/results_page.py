@@ -491,7 +491,11 @@ verified candidate.
   (`--sequences 01 --effects-on 01`, [realism_01_effects/realism.md](results/realism_01_effects/realism.md))
   each ground-touching effect adds to it (switched off: the detection level 1.22 %, per-laser calibration
   1.43 %, the suburb 1.59 %, mixed returns 1.80 %, footprint noise 1.85 %; backscatter off 3.29 %) while
-  the horizontal part stays 0.26-0.39 %; `ideal` gives 0.31 % (0.19 %). The odometry ends 228 m above
+  the horizontal part stays 0.26-0.39 %; `ideal` gives 0.31 % (0.19 %). With the two laser blocks (the
+  table now, at d4476e0; 1.56 % with all on): the detection level off 0.86 %, per-laser calibration or
+  the suburb off 1.10 %, footprint noise or mixed returns off 1.17 %, the canopy 1.42 %, the rolling
+  sweep 1.48 %, parked cars changing 1.53 %, the lasers evenly spaced 2.16 %, backscatter off 2.69 %; the
+  horizontal part 0.24-0.36 %. The odometry ends 228 m above
   the truth on 01 ([docs/datasets.md](../docs/datasets.md)).
 - **Not the one sensor** (`python experiments/sensor_draws.py --draws 800,801,802,803,804,805,807
   --workers 2 --set odometry.registration.max_num_threads=1`, at 775ddc1, [sensor_draws.md](#sensor_drawsmd)):
