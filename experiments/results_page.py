@@ -218,12 +218,13 @@ the static ones removed with eq. 5 (0.98 / 0.90 % frame to frame), against 90.5 
 (a22cc11; the table above, at d4476e0) the filter removes 0.82 % and 94.5 % here and 0.97 % and 89.4 %
 on frames 100-400.
 
-[Repeatability](#repeatabilitymd) is on `kitti`: 12 robot runs at d4476e0 (the two laser blocks,
-issue 16's back end), mean joint ATE 0.497 m, variance 0.038, 95 % CI [0.373, 0.621], beside the
-paper's 0.550 m [0.440, 0.660] on real KITTI-08 (at 3230bdd, lasers evenly spaced: 0.475 m [0.345,
-0.605]; under `ideal` 0.253 m [0.235, 0.271], since drift then hardly grew with the segment's length). The ablation (all four conditions) and the DiSCo-like comparison ran on `kitti` at
-d4476e0, their sliding-window 2.5D run being the demo's at d05cbb7; the rest of this section is on
-`realism: ideal` (the code as of issue 14).
+[Repeatability](#repeatabilitymd) is on `kitti`: 12 robot runs at d4476e0 (the two laser blocks, issue
+16's back end), mean joint ATE 0.497 m, variance 0.038, 95 % CI [0.373, 0.621], beside the paper's 0.550
+m [0.440, 0.660] on real KITTI-08 (at 3230bdd, lasers evenly spaced: 0.475 m [0.345, 0.605]; under
+`ideal` 0.253 m [0.235, 0.271], since drift then hardly grew with the segment's length). The ablation
+(all four conditions) and the DiSCo-like comparison ran on `kitti` at d4476e0, their sliding-window 2.5D
+run being the demo's at d05cbb7; the rest of this section is on `realism: ideal` (the code as of issue
+14).
 
 ### realism: ideal
 
@@ -436,7 +437,7 @@ verified candidate.
   with traffic 47.3, 50.7 and 46.7: a median under the goal of 40. The same simulator at ba944f1, three
   runs one after the other on a quiet machine: `kitti` with traffic 45.7, 44.7 and 46.3 scans/s (median
   45.7, 21.9 ms), without 48.6, 48.4 and 47.2; `ideal` with traffic 58.9, 58.6 and 55.6. bench_sim.md is
-  the first. **The goal of 40 is met by 14 % at the median**, but both presets ran 18-24 % slower at
+  the first. **The goal of 40 is met by 14 % at the median**, but both presets ran 16-19 % slower at
   0473cfb on the same code (`kitti` over `ideal` 0.81 then, 0.78 now): the margin is the machine's day,
   and the renderer was not made faster.
 - **The HDL-64E's two laser blocks** (issue 15, a22cc11, `dataset.sim.sensor.block_split_deg`;
