@@ -1,6 +1,6 @@
 import numpy as np
 
-from dslam.mapping.clusters import promote_by_cluster, voxel_clusters
+from dslam.mapping.clusters import follow_neighbours, vote_by_cluster, voxel_clusters
 
 
 def _box(centre, side=1.0, n=200, seed=0):
@@ -21,11 +21,37 @@ def test_touching_voxels_make_one_cluster_and_a_gap_makes_two():
     assert n == 0 and len(empty) == 0
 
 
-def test_a_mostly_flagged_cluster_is_flagged_whole_and_the_others_stay():
-    car, wall = _box((0, 0, 0)), _box((5, 0, 0), seed=2)
-    flags = np.zeros(400, bool)
-    flags[:120] = True  # 60 % of the car
-    flags[200:220] = True  # 10 % of the wall
-    out = promote_by_cluster(np.vstack([car, wall]), flags, 0.5, 0.5)
-    assert out[:200].all() and np.array_equal(out[200:], flags[200:])
-    assert not promote_by_cluster(car, np.zeros(200, bool), 0.5, 0.5).any()
+def _votes(n, free, occupied):
+    return np.full(n, free, np.int32), np.full(n, occupied, np.int32)
+
+
+def test_a_cluster_is_judged_by_all_its_votes():
+    """A car seen free 3 times for each time occupied is dynamic whole, even its points without a flag of
+    their own; a hedge seen free once for every 9 times occupied is static whole, its flagged points
+    cleared; a crown in between keeps its points' own flags."""
+    car, hedge, crown = _box((0, 0, 0)), _box((5, 0, 0), seed=2), _box((10, 0, 0), seed=3)
+    pts = np.vstack([car, hedge, crown])
+    free, occupied = (np.concatenate(v) for v in zip(_votes(200, 3, 1), _votes(200, 1, 9), _votes(200, 1, 2)))
+    flags = np.zeros(600, bool)
+    flags[:20] = flags[200:260] = flags[400:450] = True
+    out = vote_by_cluster(pts, flags, free, occupied, 0.5, 0.4, 0.25)
+    assert out[:200].all()  # 75 % free > 40 %
+    assert not out[200:400].any()  # 10 % free < 25 %
+    assert np.array_equal(out[400:], flags[400:])  # 33 % free: between
+    kept = vote_by_cluster(pts, flags, free, occupied, 0.5, 0.4, None)  # no static vote
+    assert np.array_equal(kept[200:400], flags[200:400])
+    # a cluster without any vote keeps its flags (none), whatever the shares
+    none = vote_by_cluster(car, np.zeros(200, bool), *_votes(200, 0, 0), 0.5, 0.0, 0.0)
+    assert not none.any()
+    assert len(vote_by_cluster(np.zeros((0, 3)), np.zeros(0, bool), *_votes(0, 0, 0), 0.5, 0.4, 0.25)) == 0
+
+
+def test_low_points_follow_most_of_the_tested_points_around_them():
+    car, wall = _box((0, 0, 0.8)), _box((5, 0, 0.8), seed=2)
+    tested = np.vstack([car, wall])
+    flags = np.r_[np.ones(200, bool), np.zeros(200, bool)]
+    flags[:40] = False  # 80 % of the car
+    low = np.array([[0.0, 0.0, 0.15], [5.0, 0.0, 0.15], [20.0, 0.0, 0.15]])  # under the car, the wall, alone
+    assert follow_neighbours(low, tested, flags, 0.75).tolist() == [True, False, False]
+    assert not follow_neighbours(low, tested, np.zeros(400, bool), 0.75).any()
+    assert len(follow_neighbours(np.zeros((0, 3)), tested, flags, 0.75)) == 0

@@ -58,6 +58,29 @@ def test_the_points_of_a_car_without_evidence_of_their_own_go_with_the_car():
         assert near_car.all(), extra[~near_car]
 
 
+def test_the_low_edge_of_a_car_goes_with_the_car_and_the_road_stays():
+    """A car's points, tested, are seen free; its low edge (0.15 m over the local ground, under the
+    0.2 m guard, untested) goes with them, as long as it stands over ``follow_above_m`` (0.1 m): the road
+    under the car (0.05 m) stays, and so does a low point with no tested point around it."""
+    from types import SimpleNamespace
+
+    car = np.array([[20.0, y, z] for y in np.linspace(-1, 1, 7) for z in np.linspace(-0.5, 0.5, 4)])
+    low = np.array([[20.0, 0.0, -0.7], [20.0, 0.3, -0.8], [20.0, 4.0, -0.7]])  # edge, road, alone
+    heights = np.r_[np.linspace(0.4, 1.4, len(car)), 0.15, 0.05, 0.15]
+
+    def decide(params):
+        mf = MotionFilter(params)
+        kf = SimpleNamespace(frame_index=0, T_odom_lidar=np.eye(4), cloud=np.vstack([car, low]), dynamic=None)
+        mf.add_keyframe(kf, heights)
+        for i in range(3):
+            mf.add_scan(2 * (i + 1), np.eye(4), _wall_at(30.0))
+        return mf.finish()[0].dynamic
+
+    dyn = decide(MotionFilterParams())
+    assert dyn[:len(car)].all() and dyn[len(car):].tolist() == [True, False, False]
+    assert not decide(MotionFilterParams(follow_above_m=None))[len(car):].any()
+
+
 def test_a_newly_visible_wall_is_not_called_dynamic():
     """Wall points behind the parked car appear only once the sensor has passed it: still static."""
     kfs = _drive()
@@ -199,6 +222,19 @@ def test_a_far_window_that_does_not_reach_beyond_the_near_one_is_a_config_error(
         with pytest.raises(ConfigError, match=bad.split("=")[0]):
             load_config(config, [f"mapping.motion_filter.{bad}"])
     load_config(config, ["mapping.motion_filter.far_m=null", "mapping.motion_filter.far_window_frames=20"])
+
+
+def test_cluster_shares_out_of_order_or_followers_above_the_guard_are_config_errors():
+    from dslam.config import load_config
+    from dslam.core.errors import ConfigError
+
+    config = Path(__file__).resolve().parents[1] / "configs" / "kitti08_quick.yaml"
+    for bad in ("cluster_static_share=0.5", "follow_above_m=0.2", "follow_above_m=-0.1",
+                "cluster_dynamic_share=1"):
+        with pytest.raises(ConfigError, match=bad.split("=")[0]):
+            load_config(config, [f"mapping.motion_filter.{bad}"])
+    load_config(config, [f"mapping.motion_filter.{k}=null" for k in ("cluster_static_share",
+                                                                 "follow_above_m")])
 
 
 def test_pixels_are_the_spherical_angles_of_each_point():

@@ -1,4 +1,5 @@
-"""Connected clusters of points on a voxel grid, and a vote over each cluster.
+"""Connected clusters of points on a voxel grid, a vote over each cluster, and low points that go with
+the points around them.
 
 Two points are connected when their voxels (cubes of ``cell_m``) touch, faces, edges or corners (the 26
 neighbours), and a cluster is a connected component of that graph: what a segmentation of a scan into
@@ -39,13 +40,37 @@ def voxel_clusters(points: np.ndarray, cell_m: float) -> tuple[np.ndarray, int]:
     return label[voxel_of], int(n)
 
 
-def promote_by_cluster(points: np.ndarray, flags: np.ndarray, cell_m: float, share: float) -> np.ndarray:
-    """``flags`` (N,) bool extended to every point of a cluster (:func:`voxel_clusters`) in which at least
-    ``share`` of the points are flagged: an object most of whose points are called dynamic is dynamic as
-    a whole, its points without evidence of their own included."""
+def vote_by_cluster(points: np.ndarray, flags: np.ndarray, free: np.ndarray, occupied: np.ndarray,
+                    cell_m: float, dynamic_share: float, static_share: float | None) -> np.ndarray:
+    """``flags`` (N,) bool decided again by each cluster's evidence as a whole (:func:`voxel_clusters`):
+    of all the votes its points got (``free`` and ``occupied`` (N,) counts of the scans that saw each
+    point's place free or occupied), a cluster with a share of free votes above ``dynamic_share`` is
+    dynamic whole, its points without evidence of their own included; one below ``static_share`` (None:
+    none) is static whole, its points' own flags cleared; the others keep their points' flags."""
+    flags = np.asarray(flags, bool)
     cluster, n = voxel_clusters(points, cell_m)
     if n == 0:
-        return np.asarray(flags, bool).copy()
-    size = np.bincount(cluster, minlength=n)
-    flagged = np.bincount(cluster, weights=np.asarray(flags, float), minlength=n)
-    return np.asarray(flags, bool) | (flagged >= share * size)[cluster]
+        return flags.copy()
+    f = np.bincount(cluster, weights=np.asarray(free, float), minlength=n)
+    o = np.bincount(cluster, weights=np.asarray(occupied, float), minlength=n)
+    votes = f + o
+    share = np.divide(f, votes, out=np.zeros(n), where=votes > 0)
+    out = flags | ((votes > 0) & (share > dynamic_share))[cluster]
+    if static_share is not None:
+        out &= ~((votes > 0) & (share < static_share))[cluster]
+    return out
+
+
+def follow_neighbours(points: np.ndarray, neighbours: np.ndarray, neighbour_flags: np.ndarray,
+                      radius_m: float) -> np.ndarray:
+    """(N,) bool: for each of ``points`` (N, 3), whether most of the ``neighbours`` (M, 3) within
+    ``radius_m`` of it are flagged (``neighbour_flags`` (M,) bool); a point with none near stays False."""
+    from scipy.spatial import cKDTree
+
+    out = np.zeros(len(points), bool)
+    neighbour_flags = np.asarray(neighbour_flags, bool)
+    if len(points) == 0 or not neighbour_flags.any():
+        return out
+    near = cKDTree(neighbours).query_ball_point(points, radius_m, return_length=True)
+    flagged = cKDTree(neighbours[neighbour_flags]).query_ball_point(points, radius_m, return_length=True)
+    return (near > 0) & (2 * flagged > near)

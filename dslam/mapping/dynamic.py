@@ -48,7 +48,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from dslam.core.geometry import inv, transform_points
 from dslam.core.parallel import current_threads, thread_map
-from dslam.mapping.clusters import promote_by_cluster
+from dslam.mapping.clusters import follow_neighbours, vote_by_cluster
 from dslam.mapping.rangeimage import RangeImage, RangeImageParams, evidence_many
 
 
@@ -63,10 +63,16 @@ class MotionFilterParams(BaseModel):
                                    "place free than this times the scans that saw it occupied (0: any free)")
     cluster_m: float | None = Field(0.5, gt=0, description="voxels of the clusters (objects) a keyframe's "
                                     "tested points are split into (None: no clusters)")
-    cluster_share: float = Field(0.5, gt=0, le=1, description="a cluster with this share of its points "
-                                 "dynamic is dynamic as a whole")
-    min_height_m: float = Field(0.2, ge=0, description="points at most this over the local ground are never "
-                                "called dynamic (the ground guard)")
+    cluster_dynamic_share: float = Field(0.4, ge=0, lt=1, description="a cluster whose free votes are more "
+                                         "than this share of all its votes is dynamic as a whole")
+    cluster_static_share: float | None = Field(0.25, ge=0, lt=1, description="a cluster whose free votes are "
+                                               "less than this share of its votes is static as a whole "
+                                               "(None: its points keep their own flags)")
+    min_height_m: float = Field(0.2, ge=0, description="points at most this over the local ground are not "
+                                "tested (the ground guard)")
+    follow_above_m: float | None = Field(0.1, ge=0, description="untested points higher than this over the "
+                                         "local ground go with the tested points around them (None: stay)")
+    follow_radius_m: float = Field(0.75, gt=0, description="how near those tested points lie")
     far_m: float | None = Field(40.0, gt=0, description="points farther than this from the keyframe's sensor "
                                 "are also tested against the scans up to far_window_frames (None: not)")
     far_window_frames: int = Field(40, ge=1)
@@ -75,6 +81,12 @@ class MotionFilterParams(BaseModel):
 
     @model_validator(mode="after")
     def _far_window_beyond_the_near_one(self) -> MotionFilterParams:
+        if self.cluster_static_share is not None and self.cluster_static_share > self.cluster_dynamic_share:
+            raise ValueError(f"cluster_static_share ({self.cluster_static_share}) must not exceed "
+                             f"cluster_dynamic_share ({self.cluster_dynamic_share})")
+        if self.follow_above_m is not None and self.follow_above_m >= self.min_height_m:
+            raise ValueError(f"follow_above_m ({self.follow_above_m}) must lie below min_height_m "
+                             f"({self.min_height_m}), the points it names are the untested ones")
         if self.far_m is not None and self.far_window_frames <= self.window_frames:
             raise ValueError(f"far_window_frames ({self.far_window_frames}) must exceed window_frames "
                              f"({self.window_frames}) when far_m is set")
@@ -99,7 +111,8 @@ class _Scan:
 @dataclass
 class _Pending:
     kf: object  # a Keyframe
-    above_ground: np.ndarray  # (N,) bool: may be called dynamic
+    above_ground: np.ndarray  # (N,) bool: tested, may be called dynamic on their own evidence
+    follower: np.ndarray  # (N,) bool: untested, go with the tested points around them
 
 
 class MotionFilter:
@@ -122,8 +135,13 @@ class MotionFilter:
     def add_keyframe(self, kf, heights: np.ndarray | None) -> None:
         """A keyframe, with its points' heights above the local ground (None: no ground known, every point
         may be called dynamic; see :func:`dslam.grids.ground.ground_heights`)."""
-        above = heights > self.p.min_height_m if heights is not None else np.ones(len(kf.cloud), bool)
-        self._pending.append(_Pending(kf, above))
+        if heights is None:
+            above, follower = np.ones(len(kf.cloud), bool), np.zeros(len(kf.cloud), bool)
+        else:
+            above = heights > self.p.min_height_m
+            low = self.p.follow_above_m
+            follower = ~above & (heights > low) if low is not None else np.zeros(len(kf.cloud), bool)
+        self._pending.append(_Pending(kf, above, follower))
 
     def finish(self) -> list:
         """Decide the keyframes still waiting for later scans (end of the data)."""
@@ -157,8 +175,11 @@ class MotionFilter:
                 free[rows] += f
                 occupied[rows] += o
         flags = (free >= self.p.min_votes) & (free > self.p.occupied_weight * occupied)
-        if self.p.cluster_m is not None:
-            flags = promote_by_cluster(cloud, flags, self.p.cluster_m, self.p.cluster_share)
+        if p.cluster_m is not None:
+            flags = vote_by_cluster(cloud, flags, free, occupied, p.cluster_m, p.cluster_dynamic_share,
+                                    p.cluster_static_share)
         kf.dynamic = np.zeros(len(kf.cloud), bool)
         kf.dynamic[tested] = flags
+        follower = np.flatnonzero(q.follower)
+        kf.dynamic[follower] = follow_neighbours(kf.cloud[follower], cloud, flags, p.follow_radius_m)
         return kf
