@@ -41,6 +41,8 @@ RUNS = ROOT / "results" / "experiments"
 # 13: the completed loop keeps ICP's yaw (dslam.loops.vertical.complete turns about the own normal back).
 # 14: the kitti sensor's lasers in the HDL-64E's two blocks (dataset.sim.sensor.block_split_deg, issue 15):
 #     a key new runs carry at a value other than its default.
+# (The cluster vote by all its votes needs no new epoch: the runs before it carry
+# mapping.motion_filter.cluster_share, which configs since lack, so they are run again.)
 CACHE_EPOCH = 14
 # Sections nothing reads while they are switched off: the robot builds a null component for each and the
 # evaluation skips it (dslam.robot.robot, dslam.eval.evaluate). A run with one of them off matches a

@@ -33,10 +33,11 @@ DISTANCE_BINS_M = (0.0, 0.1, 0.3, 1.0, np.inf)
 RANGE_BINS_M = (0.0, 15.0, 30.0, 40.0, 50.0)
 
 
-def decide(ds, cfg, start: int, stop: int) -> tuple[list, dict]:
+def decide(ds, cfg, start: int, stop: int, on_evidence=None) -> tuple[list, dict]:
     """The keyframes of frames [start, stop), with their ``dynamic`` flags, and each keyframe's points'
-    heights over the local ground (by keyframe id)."""
-    selector, motion = KeyframeSelector(cfg.keyframes), MotionFilter(cfg.mapping.motion_filter)
+    heights over the local ground (by keyframe id). ``on_evidence``: :class:`MotionFilter`'s hook."""
+    selector = KeyframeSelector(cfg.keyframes)
+    motion = MotionFilter(cfg.mapping.motion_filter, on_evidence)
     decided, heights = [], {}
     for i in range(start, stop):
         f, T = ds.frame(i), ds.gt_poses[i]

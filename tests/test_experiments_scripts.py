@@ -70,14 +70,42 @@ def test_dynamic_removal_on_a_tiny_input(tmp_path):
     assert sum(r[1] for r in b["static_by_surface"]) == b["labels"]["static"][0]
     removed = np.concatenate([k.dynamic for k in decided])[np.concatenate([k.labels for k in decided]) == 0]
     assert b["labels"]["static"][1] == pytest.approx(removed.mean())  # read from the filter's own flags
-    # the guard: what lies under it is never removed, and the share above it is the heights'
+    # the guard: what lies under the followers' floor is never removed, and the share above the guard is
+    # the heights'
     h = np.concatenate([heights[k.id] for k in decided])
-    assert not np.concatenate([k.dynamic for k in decided])[h <= guard].any()
+    floor = cfg.mapping.motion_filter.follow_above_m
+    assert not np.concatenate([k.dynamic for k in decided])[h <= floor].any()
     road = [r for r in b["static_by_surface"] if r[0] == "road"][0]
     assert 0 <= road[3] < 0.05 and b["labels"]["static"][2] == pytest.approx((h > guard)[
         np.concatenate([k.labels for k in decided]) == 0].mean())
     text = dynamic_removal.table(b, "cmd")
     assert "| static |" in text and "| 0-0.1 |" in text and "| road |" in text
+
+
+def test_cluster_shares_judges_the_recorded_evidence_as_the_filter_does(tmp_path):
+    """The sweep's row for the config's own setting is what the filter itself removes, and the chosen row
+    is the most dynamic points within the static budget."""
+    import cluster_shares
+    import dynamic_removal
+
+    from dslam.config import load_config
+    from dslam.datasets.registry import build_dataset
+
+    cfg = load_config(_tiny_config(tmp_path), ["dataset.sim.realism=kitti"])
+    ds = build_dataset(cfg.dataset)
+    recorded = cluster_shares.record(ds, cfg, 0, 40)
+    decided, _ = dynamic_removal.decide(ds, cfg, 0, 40)
+    labels = np.concatenate([k.labels for k in decided])
+    flags = np.concatenate([k.dynamic for k in decided])
+    p = cfg.mapping.motion_filter
+    assert cluster_shares.removed(recorded, p) == pytest.approx((flags[labels == 0].mean(),
+                                                                  flags[labels == 1].mean()))
+    rows = [(p, [(0.02, 0.99)]), (p, [(0.009, 0.90)]), (p, [(0.008, 0.95)])]
+    assert cluster_shares.chosen(rows, 0) == 2
+    text = cluster_shares.table(rows, ["r0"], p, "cmd")
+    assert text.count("0.25*") == 3 and text.count("*^") == 1 and "| 0.80 / 95.00 % |" in text
+    assert len(cluster_shares.settings(p)) == 2 * len(cluster_shares.DYNAMIC_SHARES) * len(
+        cluster_shares.STATIC_SHARES)
 
 
 def test_an_operating_point_is_read_off_the_curve_at_its_threshold():

@@ -109,6 +109,18 @@ class _Scan:
 
 
 @dataclass
+class Evidence:
+    """What the scans around a keyframe told of its points: ``tested`` (T,) indices into its cloud, the
+    points above the ground guard; ``free`` and ``occupied`` (T,) the scans that saw each one's place
+    free or occupied; ``followers`` (F,) indices of the untested points that go with those around them."""
+
+    tested: np.ndarray
+    free: np.ndarray
+    occupied: np.ndarray
+    followers: np.ndarray
+
+
+@dataclass
 class _Pending:
     kf: object  # a Keyframe
     above_ground: np.ndarray  # (N,) bool: tested, may be called dynamic on their own evidence
@@ -119,8 +131,11 @@ class MotionFilter:
     """Feed every scan (:meth:`add_scan`) and every keyframe (:meth:`add_keyframe`); decided keyframes
     get ``kf.dynamic`` (N,) bool and are returned by the call that decides them."""
 
-    def __init__(self, params: MotionFilterParams = MotionFilterParams()):
+    def __init__(self, params: MotionFilterParams = MotionFilterParams(), on_evidence=None):
+        """``on_evidence(kf, evidence)``, if given, is called with each keyframe's :class:`Evidence` as it
+        is decided (an experiment's hook to judge the same evidence under other settings)."""
         self.p = params
+        self.on_evidence = on_evidence or (lambda kf, ev: None)
         self._scans: deque[_Scan] = deque()
         self._pending: list[_Pending] = []
 
@@ -149,6 +164,12 @@ class MotionFilter:
 
     def _decide(self, q: _Pending):
         self._pending.remove(q)
+        ev = self._evidence(q)
+        self.on_evidence(q.kf, ev)
+        q.kf.dynamic = judge(q.kf.cloud, ev, self.p)
+        return q.kf
+
+    def _evidence(self, q: _Pending) -> Evidence:
         kf = q.kf
         tested = np.flatnonzero(q.above_ground)  # only these may be called dynamic: the rest need no test
         cloud = kf.cloud[tested]
@@ -174,12 +195,19 @@ class MotionFilter:
             for (_, rows), (f, o) in done:
                 free[rows] += f
                 occupied[rows] += o
-        flags = (free >= self.p.min_votes) & (free > self.p.occupied_weight * occupied)
-        if p.cluster_m is not None:
-            flags = vote_by_cluster(cloud, flags, free, occupied, p.cluster_m, p.cluster_dynamic_share,
-                                    p.cluster_static_share)
-        kf.dynamic = np.zeros(len(kf.cloud), bool)
-        kf.dynamic[tested] = flags
-        follower = np.flatnonzero(q.follower)
-        kf.dynamic[follower] = follow_neighbours(kf.cloud[follower], cloud, flags, p.follow_radius_m)
-        return kf
+        return Evidence(tested, free, occupied, np.flatnonzero(q.follower))
+
+
+def judge(cloud: np.ndarray, ev: Evidence, p: MotionFilterParams) -> np.ndarray:
+    """(N,) bool, the dynamic points of a keyframe's ``cloud`` (N, 3) from what the scans told of them:
+    a tested point by its own votes, then by its cluster's (:func:`vote_by_cluster`); a follower with the
+    tested points around it (:func:`follow_neighbours`); the rest never."""
+    tested = cloud[ev.tested]
+    flags = (ev.free >= p.min_votes) & (ev.free > p.occupied_weight * ev.occupied)
+    if p.cluster_m is not None:
+        flags = vote_by_cluster(tested, flags, ev.free, ev.occupied, p.cluster_m, p.cluster_dynamic_share,
+                                p.cluster_static_share)
+    dynamic = np.zeros(len(cloud), bool)
+    dynamic[ev.tested] = flags
+    dynamic[ev.followers] = follow_neighbours(cloud[ev.followers], tested, flags, p.follow_radius_m)
+    return dynamic
