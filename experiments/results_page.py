@@ -47,6 +47,8 @@ EXPERIMENTS = [  # (results file, what it reproduces, command)
     ("presets.md", "the demo under realism: ideal and kitti, side by side", ["experiments/presets.py"]),
     ("dynamic_removal.md", "which points dynamic point removal takes, against the simulator's truth",
      ["experiments/dynamic_removal.py"]),
+    ("cluster_shares.md", "the motion filter's cluster vote and low followers, every setting on one curve",
+     ["experiments/cluster_shares.py"]),
     ("eq5_margin.md", "what eq. 5 removes from the demo's map, and with a wider margin around obstacles",
      ["experiments/eq5_margin.py", "--run", "results"]),
     ("scaling.md", "teams of 1, 2, 4 and 8 robots on one procedural city", ["experiments/scaling.py"]),

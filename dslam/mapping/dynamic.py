@@ -8,23 +8,22 @@ drove by leaves points in space that the scans before and after it saw empty.
 
 Three guards keep static surfaces: (1) a surface newly visible, hidden from scan s by something nearer or
 outside its view, gives s no evidence at all, since unknown and nearer returns veto; (2) points near the
-ground (within ``min_height_m`` above the keyframe's local ground, :mod:`dslam.grids.ground`) are never
-called dynamic, since at grazing angles neighbouring beams of the ground legitimately return from much
-farther; (3) a scan whose
-return lies at the point (within the margin) saw its place occupied, and a point stays unless the scans
-that saw its place free outnumber ``occupied_weight`` times those (a leaf inside a tree crown: some beams
-pass its place through a gap, more return from around it).
+ground (within ``min_height_m`` above the keyframe's local ground, :mod:`dslam.grids.ground`) are not
+tested, since at grazing angles neighbouring beams of the ground legitimately return from much farther;
+(3) a scan whose return lies at the point (within the margin) saw its place occupied, and a point stays
+unless the scans that saw its place free outnumber ``occupied_weight`` times those (a leaf inside a tree
+crown: some beams pass its place through a gap, more return from around it).
 
-A point's own evidence misses parts of a car (a roof with sky behind it, a side seen at grazing
-incidence), so the tested points are split into clusters of touching ``cluster_m`` voxels
-(:mod:`dslam.mapping.clusters`, objects standing clear of the untested ground) and a cluster with
-``cluster_share`` of its points dynamic is dynamic as a whole. On simulated KITTI-08 under ``realism:
-kitti`` (ground-truth poses; frames 1000-1300 | 100-400, static / dynamic removed) the occupied weight
-alone gave at 0.5: 0.87 / 84.0 % | 0.85 / 86.9 % (1: 0.74 / 79.5 % on the first); with clusters of 0.5 m
-at a share of 0.5, weight 1 gives 0.83 / 88.9 % | 0.84 / 88.3 %: more dynamic points removed with fewer
-static ones in all, though more of the parked cars a passing car touches (0.2-0.3 -> 0.8 % of their
-points on the first window). Clearing the flags of clusters mostly static (the opposite vote) halved
-dynamic removal on frames 100-400, where passing cars touch parked ones, and is not done.
+Objects as a whole (:func:`judge`): a point's own evidence misses parts of a car (a roof with sky behind
+it, a side seen at grazing incidence) and wrongly takes some leaves of a crown, so the tested points are
+split into clusters of touching ``cluster_m`` voxels (:mod:`dslam.mapping.clusters`, objects standing
+clear of the untested ground) and each cluster is judged by all the votes its points got: a cluster
+whose free votes are more than ``cluster_dynamic_share`` of them is dynamic whole, one with less than
+``cluster_static_share`` static whole, the others keep their points' own flags. The untested points just
+under the guard (over ``follow_above_m``) go with most of the tested points within ``follow_radius_m``:
+the low edge of a car, not the road under it. The shares were read off a curve of every setting on
+simulated KITTI-08 with ground-truth poses (``experiments/cluster_shares.py``); the figures are in
+docs/map.md.
 
 Scans within ``window_frames`` before and after the keyframe are used, one every ``stride_frames``; a
 consecutive scan (the paper's choice) moves a car by about 1 m at 10 Hz, comparable to the margins, so
