@@ -102,7 +102,7 @@ after the back end is 0.37 / 0.47 % (r0 / r1; KISS-ICP on the real 08 scans: 0.8
 robot's own frame is 1.24 / 1.21 m against odometry's 1.60 / 2.51 m (0.78x / 0.48x); the joint ATE is
 2.98 / 1.82 m against 3.36 / 3.08 m for odometry placed with the same frame transform (0.89x / 0.59x;
 issue 16's goal: 0.7x / 0.9x), 2.32 m over both (odometry 3.19 m), beside the paper's 3.0 / 3.98 m on
-real KITTI-08. The map's median distance to the truth is 1.12 / 0.96 m. Compute is 1.14 / 1.12x
+real KITTI-08. The map's median distance to the truth is 1.11 / 0.95 m (1.12 / 0.96 m before 9b95d66). Compute is 1.14 / 1.12x
 KISS-ICP. There are 76 loops between the robots and 12 along their own paths (recall@1 0.59 on 17
 queries), none false. Online recall@1 between robots is 0.84 on 44 queries (the goal is 0.8), offline
 0.52 for RING and 0.31 for Scan Context on 87 queries. With the lasers evenly spaced (at deea6fb) the
@@ -218,7 +218,17 @@ peer's obstacles. The demo's map at 2149495: 90.8 / 92.7 % of the dynamic points
 the static ones removed with eq. 5 (0.98 / 0.90 % frame to frame), against 90.5 / 92.4 % and 1.15 /
 1.02 % before, with the same loops and trajectories. With the lasers in the HDL-64E's two blocks
 (a22cc11; the table above, at d4476e0) the filter removes 0.82 % and 94.5 % here and 0.97 % and 89.4 %
-on frames 100-400.
+on frames 100-400. Since 9b95d66 a cluster is judged by all its points' votes together (more than 0.4
+of them free: dynamic whole; less than 0.25: static whole, its points' own flags cleared, most of them
+leaves inside tree crowns), and the untested points 0.1-0.2 m over the ground go with most of the tested
+points within 0.75 m (a car's low edge; [cluster_shares.md](#cluster_sharesmd): every setting on one
+curve, chosen on r0's frames, r1's held out). Here that gives 0.69 % and 98.0 % (1.27 % and 91.1 % on
+frames 100-400); on both robots' frames with ground-truth poses 0.98 / 94.8 % and 0.95 / 95.4 %,
+against 0.92 / 91.2 % and 0.87 / 92.6 % before (`python experiments/dynamic_removal.py --config
+configs/kitti08_2robots.yaml --start 0 --stop 1500`, and 1600-4071); on the demo's map 94.2 / 96.0 % of
+the dynamic points and 1.03 / 0.99 % of the static ones, against 91.1 / 93.1 % and 0.96 / 0.94 % at
+87d6d2f run beside it. r1 meets both goals; r0 neither, by 0.8 and 0.03 points
+([docs/map.md](../docs/map.md)).
 
 [Repeatability](#repeatabilitymd) is on `kitti`: 12 robot runs at d4476e0 (the two laser blocks, issue
 16's back end), mean joint ATE 0.497 m, variance 0.038, 95 % CI [0.373, 0.621], beside the paper's 0.550
