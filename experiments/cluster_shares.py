@@ -21,8 +21,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-from common import RESULTS, command_line, publish  # noqa: E402
-from dynamic_removal import decide  # noqa: E402
+from common import command_line, publish  # noqa: E402
+from dynamic_removal import decide, simulated, simulator_parser  # noqa: E402
 
 from dslam.core.frame import PointLabel  # noqa: E402
 from dslam.mapping.dynamic import Evidence, judge  # noqa: E402
@@ -84,20 +84,8 @@ def table(rows: list, names: list[str], base, command: str) -> str:
 
 
 def main(argv=None) -> None:
-    import argparse
-
-    from dslam.config import load_config
-    from dslam.datasets.registry import build_dataset
-
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--config", type=Path, default=Path("configs/kitti08_2robots.yaml"))
-    ap.add_argument("--set", dest="overrides", action="append", default=[], help="dotted.key=value")
-    ap.add_argument("--out", type=Path, default=RESULTS)
-    a = ap.parse_args(argv)
-    cfg = load_config(a.config, a.overrides)
-    ds = build_dataset(cfg.dataset)
-    if ds.gt_poses is None or getattr(ds, "world", None) is None:
-        raise SystemExit(f"{a.config}: cluster_shares.py needs the simulator (ground truth and world)")
+    a = simulator_parser(__doc__, "configs/kitti08_2robots.yaml").parse_args(argv)
+    cfg, ds = simulated(a, "cluster_shares.py")
     base = cfg.mapping.motion_filter
     robots = [(r.name, r.start, min(r.stop or len(ds), len(ds))) for r in cfg.robots]
     recorded = [record(ds, cfg, start, stop) for _, start, stop in robots]

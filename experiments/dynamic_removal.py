@@ -107,23 +107,35 @@ def table(b: dict, command: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def main(argv=None) -> None:
+def simulator_parser(doc: str, config: str):
+    """The options of a script on the simulator's truth: ``--config``, ``--set``, ``--out``."""
     import argparse
 
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("--config", type=Path, default=Path(config))
+    ap.add_argument("--set", dest="overrides", action="append", default=[], help="dotted.key=value")
+    ap.add_argument("--out", type=Path, default=RESULTS)
+    return ap
+
+
+def simulated(a, script: str):
+    """(config, dataset) of the parsed options ``a``; exits naming ``script`` unless it is the simulator."""
     from dslam.config import load_config
     from dslam.datasets.registry import build_dataset
 
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--config", type=Path, default=Path("configs/kitti08_quick.yaml"))
-    ap.add_argument("--start", type=int, default=1000)
-    ap.add_argument("--stop", type=int, default=1300)
-    ap.add_argument("--set", dest="overrides", action="append", default=[], help="dotted.key=value")
-    ap.add_argument("--out", type=Path, default=RESULTS)
-    a = ap.parse_args(argv)
     cfg = load_config(a.config, a.overrides)
     ds = build_dataset(cfg.dataset)
     if ds.gt_poses is None or getattr(ds, "world", None) is None:
-        raise SystemExit(f"{a.config}: dynamic_removal.py needs the simulator (ground truth and world)")
+        raise SystemExit(f"{a.config}: {script} needs the simulator (ground truth and world)")
+    return cfg, ds
+
+
+def main(argv=None) -> None:
+    ap = simulator_parser(__doc__, "configs/kitti08_quick.yaml")
+    ap.add_argument("--start", type=int, default=1000)
+    ap.add_argument("--stop", type=int, default=1300)
+    a = ap.parse_args(argv)
+    cfg, ds = simulated(a, "dynamic_removal.py")
     stop = min(a.stop, len(ds))
     decided, heights = decide(ds, cfg, a.start, stop)
     b = breakdown(decided, ds.world, heights, cfg.mapping.motion_filter.min_height_m)
