@@ -55,3 +55,18 @@ def test_low_points_follow_most_of_the_tested_points_around_them():
     assert follow_neighbours(low, tested, flags, 0.75).tolist() == [True, False, False]
     assert not follow_neighbours(low, tested, np.zeros(400, bool), 0.75).any()
     assert len(follow_neighbours(np.zeros((0, 3)), tested, flags, 0.75)) == 0
+
+
+def test_the_shares_and_the_majority_are_strict():
+    """A cluster exactly at the dynamic share is not dynamic whole, one exactly at the static share not
+    static whole; a low point with as many flagged neighbours as unflagged stays."""
+    box = _box((0, 0, 0))
+    flags = np.zeros(200, bool)
+    flags[:10] = True
+    at_dynamic = vote_by_cluster(box, flags, *_votes(200, 2, 3), 0.5, 0.4, 0.25)  # 2 / 5 = 0.4 free
+    assert np.array_equal(at_dynamic, flags)
+    at_static = vote_by_cluster(box, flags, *_votes(200, 1, 3), 0.5, 0.4, 0.25)  # 1 / 4 = 0.25 free
+    assert np.array_equal(at_static, flags)
+    four = np.array([[0.1, 0, 0], [-0.1, 0, 0], [0, 0.1, 0], [0, -0.1, 0]])
+    assert not follow_neighbours(np.zeros((1, 3)), four, np.array([True, True, False, False]), 0.5)[0]
+    assert follow_neighbours(np.zeros((1, 3)), four, np.array([True, True, True, False]), 0.5)[0]

@@ -81,6 +81,28 @@ def test_the_low_edge_of_a_car_goes_with_the_car_and_the_road_stays():
     assert not decide(MotionFilterParams(follow_above_m=None))[len(car):].any()
 
 
+def test_a_keyframe_is_judged_by_its_clusters_votes_and_its_followers_by_the_judged_points():
+    """judge: a car whose points are mostly unflagged (no votes of their own) but whose votes are mostly
+    free goes whole, and its low point with it (followers take the cluster's verdict, not the points' own
+    flags); a crown whose few flagged leaves are outvoted by its occupied votes stays whole."""
+    from dslam.mapping.dynamic import Evidence, judge
+
+    rng = np.random.default_rng(0)
+    car = rng.uniform(-0.5, 0.5, (40, 3)) + (10.0, 0.0, 1.0)
+    crown = rng.uniform(-0.5, 0.5, (40, 3)) + (20.0, 0.0, 4.0)
+    low = np.array([[10.0, 0.0, 0.35]])
+    cloud = np.vstack([car, crown, low])
+    free, occupied = np.zeros(80, np.int32), np.zeros(80, np.int32)
+    free[:10] = 5  # a quarter of the car flagged, on every free vote there is
+    free[40:50], occupied[40:50] = 2, 1  # a quarter of the crown flagged, each by one vote
+    occupied[50:80] = 3
+    ev = Evidence(np.arange(80), free, occupied, np.array([80]))
+    dyn = judge(cloud, ev, MotionFilterParams())
+    assert dyn[:40].all() and dyn[80] and not dyn[40:80].any()
+    own = judge(cloud, ev, MotionFilterParams(cluster_m=None))  # the points' own flags alone
+    assert own[:10].all() and not own[10:40].any() and own[40:50].all() and not own[80]
+
+
 def test_a_newly_visible_wall_is_not_called_dynamic():
     """Wall points behind the parked car appear only once the sensor has passed it: still static."""
     kfs = _drive()

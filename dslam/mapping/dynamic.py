@@ -40,6 +40,7 @@ later), or at :meth:`MotionFilter.finish`.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -79,13 +80,13 @@ class MotionFilterParams(BaseModel):
     range_image: RangeImageParams = RangeImageParams()
 
     @model_validator(mode="after")
-    def _far_window_beyond_the_near_one(self) -> MotionFilterParams:
+    def _consistent(self) -> MotionFilterParams:
         if self.cluster_static_share is not None and self.cluster_static_share > self.cluster_dynamic_share:
             raise ValueError(f"cluster_static_share ({self.cluster_static_share}) must not exceed "
                              f"cluster_dynamic_share ({self.cluster_dynamic_share})")
         if self.follow_above_m is not None and self.follow_above_m >= self.min_height_m:
             raise ValueError(f"follow_above_m ({self.follow_above_m}) must lie below min_height_m "
-                             f"({self.min_height_m}), the points it names are the untested ones")
+                             f"({self.min_height_m}): it names untested points; null for none")
         if self.far_m is not None and self.far_window_frames <= self.window_frames:
             raise ValueError(f"far_window_frames ({self.far_window_frames}) must exceed window_frames "
                              f"({self.window_frames}) when far_m is set")
@@ -130,7 +131,8 @@ class MotionFilter:
     """Feed every scan (:meth:`add_scan`) and every keyframe (:meth:`add_keyframe`); decided keyframes
     get ``kf.dynamic`` (N,) bool and are returned by the call that decides them."""
 
-    def __init__(self, params: MotionFilterParams = MotionFilterParams(), on_evidence=None):
+    def __init__(self, params: MotionFilterParams = MotionFilterParams(),
+                 on_evidence: Callable[[object, Evidence], None] | None = None):
         """``on_evidence(kf, evidence)``, if given, is called with each keyframe's :class:`Evidence` as it
         is decided (an experiment's hook to judge the same evidence under other settings)."""
         self.p = params
