@@ -449,10 +449,12 @@ verified candidate.
   with traffic 38.5, 38.3 and 41.5 scans/s (median 38.5, 26.0 ms), without 39.9, 40.8 and 43.6; `ideal`
   with traffic 47.3, 50.7 and 46.7: a median under the goal of 40. The same simulator at ba944f1, three
   runs one after the other on a quiet machine: `kitti` with traffic 45.7, 44.7 and 46.3 scans/s (median
-  45.7, 21.9 ms), without 48.6, 48.4 and 47.2; `ideal` with traffic 58.9, 58.6 and 55.6. bench_sim.md is
-  the first. **The goal of 40 is met by 14 % at the median**, but both presets ran 16-19 % slower at
-  0473cfb on the same code (`kitti` over `ideal` 0.81 then, 0.78 now): the margin is the machine's day,
-  and the renderer was not made faster.
+  45.7, 21.9 ms), without 48.6, 48.4 and 47.2; `ideal` with traffic 58.9, 58.6 and 55.6. At d5afce8, on
+  a fresh machine of the same kind: `kitti` with traffic 55.4, 54.1 and 52.1 (median 54.1, 18.5 ms),
+  without 57.5, 56.5 and 55.9; `ideal` 64.6, 66.6 and 69.4; bench_sim.md is that day's first run. **The
+  goal of 40 is met at the median on two machines of three**, but the same code ran 16-19 % slower at
+  0473cfb (`kitti` over `ideal` 0.78-0.81 on all three): the margin is the machine's, and the renderer
+  was not made faster.
 - **The HDL-64E's two laser blocks** (issue 15, a22cc11, `dataset.sim.sensor.block_split_deg`;
   [realism.md](#realismmd): `python experiments/realism.py --no-effects --workers 2 --set
   odometry.registration.max_num_threads=1`, then the two rows on 08 by `--effects "two laser
