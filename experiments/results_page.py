@@ -103,8 +103,8 @@ robot's own frame is 1.24 / 1.21 m against odometry's 1.60 / 2.51 m (0.78x / 0.4
 2.98 / 1.82 m against 3.36 / 3.08 m for odometry placed with the same frame transform (0.89x / 0.59x;
 issue 16's goal: 0.7x / 0.9x), 2.32 m over both (odometry 3.19 m), beside the paper's 3.0 / 3.98 m on
 real KITTI-08. The map's median distance to the truth is 1.11 / 0.95 m (1.12 / 0.96 m before 9b95d66).
-Compute is 1.14 / 1.12x KISS-ICP. There are 76 loops between the robots and 12 along their own paths (recall@1 0.59 on 17
-queries), none false. Online recall@1 between robots is 0.84 on 44 queries (the goal is 0.8), offline
+Compute is 1.14 / 1.12x KISS-ICP. There are 76 loops between the robots and 12 along their own paths
+(recall@1 0.59 on 17 queries), none false. Online recall@1 between robots is 0.84 on 44 queries (the goal is 0.8), offline
 0.52 for RING and 0.31 for Scan Context on 87 queries. With the lasers evenly spaced (at deea6fb) the
 run had 2.98 / 2.71 m joint, 2.81 m over both, 64 loops between the robots, recall@1 0.89 and offline
 0.59 (with planar loops, at 9c538aa: 3.53 / 2.78 m; at 7014ad5, before issue 19: 3.13 / 2.60 m). Each
@@ -224,9 +224,10 @@ leaves inside tree crowns), and the untested points 0.1-0.2 m over the ground go
 points within 0.75 m (a car's low edge; [cluster_shares.md](#cluster_sharesmd): every setting on one
 curve, chosen on r0's frames, r1's held out). Here that gives 0.69 % and 98.0 %; on frames 100-400,
 where passing cars touch parked ones, 1.27 % and 91.1 %, over the static goal there (the followers take
-road and verge beside the passing cars); on both robots' frames with ground-truth poses 0.98 / 94.8 % and 0.95 / 95.4 %,
-against 0.92 / 91.2 % and 0.87 / 92.6 % before (`python experiments/dynamic_removal.py --config
-configs/kitti08_2robots.yaml --start 0 --stop 1500`, and 1600-4071); on the demo's map 94.2 / 96.0 % of
+road and verge beside the passing cars); on both robots' frames with ground-truth poses 0.98 / 94.8 %
+and 0.95 / 95.4 %, against 0.92 / 91.2 % and 0.87 / 92.6 % before (`python
+experiments/dynamic_removal.py --config configs/kitti08_2robots.yaml --start 0 --stop 1500`, and
+1600-4071); on the demo's map 94.2 / 96.0 % of
 the dynamic points and 1.03 / 0.99 % of the static ones, against 91.1 / 93.1 % and 0.96 / 0.94 % at
 87d6d2f run beside it. r1 meets both goals; r0 neither, by 0.8 and 0.03 points, and no setting on the
 curve meets both on r0's frames even with ground-truth poses ([docs/map.md](../docs/map.md)).
