@@ -16,6 +16,7 @@ most 1 % of the static ones); the others' tell how well that choice holds on fra
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -25,7 +26,7 @@ from common import command_line, publish  # noqa: E402
 from dynamic_removal import decide, simulated, simulator_parser  # noqa: E402
 
 from dslam.core.frame import PointLabel  # noqa: E402
-from dslam.mapping.dynamic import Evidence, judge  # noqa: E402
+from dslam.mapping.dynamic import Evidence, judge, split_by_height  # noqa: E402
 
 DYNAMIC_SHARES = (0.5, 0.45, 0.4, 0.35)
 STATIC_SHARES = (None, 0.15, 0.2, 0.25, 0.3)
@@ -44,10 +45,8 @@ def removed(keyframes: list, params) -> tuple[float, float]:
     """(static, dynamic) shares of the keyframes' points that ``params`` removes."""
     static = dynamic = n_static = n_dynamic = 0
     for cloud, labels, heights, ev in keyframes:
-        above = params.follow_above_m
-        followers = (np.flatnonzero((heights > above) & (heights <= params.min_height_m))
-                     if above is not None else np.zeros(0, np.int64))
-        flags = judge(cloud, Evidence(ev.tested, ev.free, ev.occupied, followers), params)
+        followers = np.flatnonzero(split_by_height(heights, len(cloud), params)[1])
+        flags = judge(cloud, replace(ev, followers=followers), params)
         s, d = labels == PointLabel.STATIC, labels == PointLabel.DYNAMIC
         static, dynamic = static + int(flags[s].sum()), dynamic + int(flags[d].sum())
         n_static, n_dynamic = n_static + int(s.sum()), n_dynamic + int(d.sum())

@@ -151,13 +151,7 @@ class MotionFilter:
     def add_keyframe(self, kf, heights: np.ndarray | None) -> None:
         """A keyframe, with its points' heights above the local ground (None: no ground known, every point
         may be called dynamic; see :func:`dslam.grids.ground.ground_heights`)."""
-        if heights is None:
-            above, follower = np.ones(len(kf.cloud), bool), np.zeros(len(kf.cloud), bool)
-        else:
-            above = heights > self.p.min_height_m
-            low = self.p.follow_above_m
-            follower = ~above & (heights > low) if low is not None else np.zeros(len(kf.cloud), bool)
-        self._pending.append(_Pending(kf, above, follower))
+        self._pending.append(_Pending(kf, *split_by_height(heights, len(kf.cloud), self.p)))
 
     def finish(self) -> list:
         """Decide the keyframes still waiting for later scans (end of the data)."""
@@ -197,6 +191,18 @@ class MotionFilter:
                 free[rows] += f
                 occupied[rows] += o
         return Evidence(tested, free, occupied, np.flatnonzero(q.follower))
+
+
+def split_by_height(heights: np.ndarray | None, n: int,
+                    p: MotionFilterParams) -> tuple[np.ndarray, np.ndarray]:
+    """((n,) bool tested, (n,) bool followers) of a keyframe's n points by their heights over the local
+    ground in metres (None: no ground known, every point tested): tested above ``min_height_m``, followers
+    above ``follow_above_m`` and not tested."""
+    if heights is None:
+        return np.ones(n, bool), np.zeros(n, bool)
+    tested = heights > p.min_height_m
+    low = p.follow_above_m
+    return tested, (~tested & (heights > low) if low is not None else np.zeros(n, bool))
 
 
 def judge(cloud: np.ndarray, ev: Evidence, p: MotionFilterParams) -> np.ndarray:
