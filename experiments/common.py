@@ -42,7 +42,8 @@ RUNS = ROOT / "results" / "experiments"
 # 14: the kitti sensor's lasers in the HDL-64E's two blocks (dataset.sim.sensor.block_split_deg, issue 15):
 #     a key new runs carry at a value other than its default.
 # (The cluster vote by all its votes needs no new epoch: the runs before it carry
-# mapping.motion_filter.cluster_share, which configs since lack, so they are run again.)
+# mapping.motion_filter.cluster_share, which configs since lack, so they are run again. Nor does the
+# occupied gap, mapping.motion_filter.occupied_min_gap_frames: its cluster shares changed with it.)
 CACHE_EPOCH = 14
 # Sections nothing reads while they are switched off: the robot builds a null component for each and the
 # evaluation skips it (dslam.robot.robot, dslam.eval.evaluate). A run with one of them off matches a

@@ -100,12 +100,17 @@ def test_cluster_shares_judges_the_recorded_evidence_as_the_filter_does(tmp_path
     p = cfg.mapping.motion_filter
     assert cluster_shares.removed(recorded, p) == pytest.approx((flags[labels == 0].mean(),
                                                                   flags[labels == 1].mean()))
-    rows = [(p, [(0.02, 0.99)]), (p, [(0.009, 0.90)]), (p, [(0.008, 0.95)])]
+    other = p.model_copy(update=dict(cluster_static_share=0.15))
+    rows = [(p, [(0.02, 0.99), (0.1, 0.2)]), (other, [(0.009, 0.90), (0.3, 0.4)]),
+            (other.model_copy(update=dict(occupied_min_gap_frames=4)), [(0.008, 0.95), (0.5, 0.6)])]
     assert cluster_shares.chosen(rows, 0) == 2
-    text = cluster_shares.table(rows, ["r0"], p, "cmd")
-    assert text.count("0.25*") == 3 and text.count("*^") == 1 and "| 0.80 / 95.00 % |" in text
-    assert len(cluster_shares.settings(p)) == 2 * len(cluster_shares.DYNAMIC_SHARES) * len(
-        cluster_shares.STATIC_SHARES)
+    text = cluster_shares.table(rows, ["r0", "r1"], p, "cmd")
+    assert text.count("| 2.00 / 99.00* |") == 1 and text.count("0.80 / 95.00^") == 1
+    assert text.count("50.00 / 60.00^") == 1  # the held-out robot's table marks the same choice
+    line = next(x for x in text.splitlines() if "0.90 / 90.00" in x)  # static 0.15 and 0.25, one line
+    assert line.startswith(f"| {p.follow_above_m} | {p.occupied_min_gap_frames} |") and "2.00 / 99.00*" in line
+    n = len(cluster_shares.DYNAMIC_SHARES) * len(cluster_shares.STATIC_SHARES)
+    assert len(cluster_shares.settings(p)) == (len(cluster_shares.OCCUPIED_GAPS) + 1) * n
 
 
 def test_an_operating_point_is_read_off_the_curve_at_its_threshold():

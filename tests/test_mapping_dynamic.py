@@ -92,15 +92,54 @@ def test_a_keyframe_is_judged_by_its_clusters_votes_and_its_followers_by_the_jud
     crown = rng.uniform(-0.5, 0.5, (40, 3)) + (20.0, 0.0, 4.0)
     low = np.array([[10.0, 0.0, 0.35]])
     cloud = np.vstack([car, crown, low])
-    free, occupied = np.zeros(80, np.int32), np.zeros(80, np.int32)
+    free, occupied = np.zeros(80, np.int32), np.zeros((80, 1), np.uint8)
     free[:10] = 5  # a quarter of the car flagged, on every free vote there is
     free[40:50], occupied[40:50] = 2, 1  # a quarter of the crown flagged, each by one vote
     occupied[50:80] = 3
-    ev = Evidence(np.arange(80), free, occupied, np.array([80]))
+    ev = Evidence(np.arange(80), free, occupied, np.array([10]), np.array([80]))
     dyn = judge(cloud, ev, MotionFilterParams())
     assert dyn[:40].all() and dyn[80] and not dyn[40:80].any()
     own = judge(cloud, ev, MotionFilterParams(cluster_m=None))  # the points' own flags alone
     assert own[:10].all() and not own[10:40].any() and own[40:50].all() and not own[80]
+
+
+def test_only_the_farther_scans_count_as_seeing_a_place_occupied():
+    """A car pacing the robot is seen occupied by the scans 2 and 4 frames away (it has hardly moved) and
+    free by those 6 to 20 away: dynamic when only scans from occupied_min_gap_frames (6) count as
+    occupied, static when every scan does (2). A crown seen occupied by the farther scans stays."""
+    from dslam.mapping.dynamic import Evidence, judge
+
+    rng = np.random.default_rng(1)
+    cloud = np.vstack([rng.uniform(-0.5, 0.5, (30, 3)) + (10.0, 3.0, 1.0),
+                       rng.uniform(-0.5, 0.5, (30, 3)) + (20.0, 0.0, 4.0)])
+    gaps = np.array([2, 4, 6, 8, 10, 20])
+    occupied = np.zeros((60, len(gaps)), np.uint8)
+    occupied[:30, :2] = 2  # the car: before and after the keyframe, 2 and 4 frames away
+    occupied[30:, 2:] = 2  # the crown: every farther scan
+    free = np.r_[np.full(30, 2), np.full(30, 1)].astype(np.int32)
+    ev = Evidence(np.arange(60), free, occupied, gaps, np.zeros(0, np.int64))
+    assert ev.occupied(6).tolist() == [0] * 30 + [8] * 30 and ev.occupied(2)[0] == 4
+    dyn = judge(cloud, ev, MotionFilterParams(occupied_min_gap_frames=6))
+    assert dyn[:30].all() and not dyn[30:].any()
+    assert not judge(cloud, ev, MotionFilterParams(occupied_min_gap_frames=2)).any()
+
+
+def test_the_filter_records_each_scans_occupied_vote_by_its_gap():
+    """A wall point of keyframe 0, seen at its place by the scans of frames 2, 4 and 6: one occupied vote
+    in each of those gaps' columns; a point in front of the wall is seen free by all three."""
+    from types import SimpleNamespace
+
+    seen = []
+    mf = MotionFilter(MotionFilterParams(), on_evidence=lambda kf, ev: seen.append(ev))
+    kf = SimpleNamespace(frame_index=0, T_odom_lidar=np.eye(4), cloud=np.array([[30.0, 0, 0], [20.0, 0, 0]]),
+                         dynamic=None)
+    mf.add_keyframe(kf, None)
+    for i in (2, 4, 6):
+        mf.add_scan(i, np.eye(4), _wall_at(30.0))
+    mf.finish()
+    ev = seen[0]
+    assert ev.gaps.tolist() == [2, 4, 6] and ev.occupied_by_gap.tolist() == [[1, 1, 1], [0, 0, 0]]
+    assert ev.free.tolist() == [0, 3] and ev.occupied(4).tolist() == [2, 0]
 
 
 def test_a_newly_visible_wall_is_not_called_dynamic():
@@ -187,11 +226,12 @@ def test_a_batch_of_scans_tells_what_each_scan_tells_alone():
 
 def test_a_place_seen_occupied_more_often_than_free_is_kept():
     """A leaf inside a crown: some beams pass its place (a gap), more return from it. With
-    ``occupied_weight`` 0 any free view makes it dynamic (the rule of old)."""
+    ``occupied_weight`` 0 any free view makes it dynamic (the rule of old). Every scan counts as seeing
+    it occupied here (``occupied_min_gap_frames`` 2), as they lie 2 to 6 frames off."""
     from types import SimpleNamespace
 
     def decide(weight, walls):
-        mf = MotionFilter(MotionFilterParams(occupied_weight=weight))
+        mf = MotionFilter(MotionFilterParams(occupied_weight=weight, occupied_min_gap_frames=2))
         kf = SimpleNamespace(frame_index=0, T_odom_lidar=np.eye(4), cloud=np.array([[20.0, 0.0, 0.0]]),
                              dynamic=None)
         mf.add_keyframe(kf, np.array([1.0]))
@@ -221,7 +261,7 @@ def test_far_points_are_also_tested_against_the_scans_of_the_wider_window():
 
     def decide(far_m):
         mf = MotionFilter(MotionFilterParams(window_frames=4, far_m=far_m, far_window_frames=8,
-                                             far_stride_frames=4, cluster_m=None))
+                                             far_stride_frames=4, cluster_m=None, occupied_min_gap_frames=2))
         kf = SimpleNamespace(frame_index=0, T_odom_lidar=np.eye(4),
                              cloud=np.array([[20.0, 0.0, 0.0], [0.0, 40.0, 0.0]]), dynamic=None)
         decided = {-8: mf.add_scan(-8, np.eye(4), np.vstack(scans[-8]))}  # kept until the far window ends
@@ -246,13 +286,13 @@ def test_a_far_window_that_does_not_reach_beyond_the_near_one_is_a_config_error(
     load_config(config, ["mapping.motion_filter.far_m=null", "mapping.motion_filter.far_window_frames=20"])
 
 
-def test_cluster_shares_out_of_order_or_followers_above_the_guard_are_config_errors():
+def test_shares_out_of_order_followers_above_the_guard_or_an_occupied_gap_past_the_window_are_errors():
     from dslam.config import load_config
     from dslam.core.errors import ConfigError
 
     config = Path(__file__).resolve().parents[1] / "configs" / "kitti08_quick.yaml"
-    for bad in ("cluster_static_share=0.5", "follow_above_m=0.2", "follow_above_m=-0.1",
-                "cluster_dynamic_share=1"):
+    for bad in ("cluster_static_share=0.65", "follow_above_m=0.2", "follow_above_m=-0.1",
+                "cluster_dynamic_share=1", "occupied_min_gap_frames=21", "occupied_min_gap_frames=0"):
         with pytest.raises(ConfigError, match=bad.split("=")[0]):
             load_config(config, [f"mapping.motion_filter.{bad}"])
     load_config(config, [f"mapping.motion_filter.{k}=null" for k in ("cluster_static_share",

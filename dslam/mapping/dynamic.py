@@ -14,6 +14,12 @@ tested, since at grazing angles neighbouring beams of the ground legitimately re
 unless the scans that saw its place free outnumber ``occupied_weight`` times those (a leaf inside a tree
 crown: some beams pass its place through a gap, more return from around it).
 
+Only the scans at least ``occupied_min_gap_frames`` from the keyframe count as seeing a place occupied:
+a car driving beside or ahead of the robot at nearly its speed has hardly moved by the scans a few frames
+away (0.5 m or less, the margin, over 0.4 s is 1.25 m/s of relative speed), so their returns at its
+points say nothing of whether it moves, and outvoted the free votes of the scans farther off. A static
+surface is seen occupied from those farther scans too. Free votes count from every scan.
+
 Objects as a whole (:func:`judge`): a point's own evidence misses parts of a car (a roof with sky behind
 it, a side seen at grazing incidence) and wrongly takes some leaves of a crown, so the tested points are
 split into clusters of touching ``cluster_m`` voxels (:mod:`dslam.mapping.clusters`, objects standing
@@ -61,11 +67,14 @@ class MotionFilterParams(BaseModel):
     min_votes: int = Field(1, ge=1, description="scans that must see a point's place free")
     occupied_weight: float = Field(1.0, ge=0, description="a point is dynamic only if more scans saw its "
                                    "place free than this times the scans that saw it occupied (0: any free)")
+    occupied_min_gap_frames: int = Field(8, ge=1, description="only scans at least this many frames from "
+                                         "the keyframe count as seeing a place occupied: a car driving at "
+                                         "about the robot's speed is still where it was in the nearer ones")
     cluster_m: float | None = Field(0.5, gt=0, description="voxels of the clusters (objects) a keyframe's "
                                     "tested points are split into (None: no clusters)")
-    cluster_dynamic_share: float = Field(0.4, ge=0, lt=1, description="a cluster whose free votes are more "
+    cluster_dynamic_share: float = Field(0.6, ge=0, lt=1, description="a cluster whose free votes are more "
                                          "than this share of all its votes is dynamic as a whole")
-    cluster_static_share: float | None = Field(0.25, ge=0, lt=1, description="a cluster whose free votes are "
+    cluster_static_share: float | None = Field(0.2, ge=0, lt=1, description="a cluster whose free votes are "
                                                "less than this share of its votes is static as a whole "
                                                "(None: its points keep their own flags)")
     min_height_m: float = Field(0.2, ge=0, description="points at most this over the local ground are not "
@@ -87,6 +96,9 @@ class MotionFilterParams(BaseModel):
         if self.follow_above_m is not None and self.follow_above_m >= self.min_height_m:
             raise ValueError(f"follow_above_m ({self.follow_above_m}) must lie below min_height_m "
                              f"({self.min_height_m}): it names untested points; null for none")
+        if self.occupied_min_gap_frames > self.window_frames:
+            raise ValueError(f"occupied_min_gap_frames ({self.occupied_min_gap_frames}) must not exceed "
+                             f"window_frames ({self.window_frames}): no scan would count as occupied")
         if self.far_m is not None and self.far_window_frames <= self.window_frames:
             raise ValueError(f"far_window_frames ({self.far_window_frames}) must exceed window_frames "
                              f"({self.window_frames}) when far_m is set")
@@ -111,13 +123,20 @@ class _Scan:
 @dataclass
 class Evidence:
     """What the scans around a keyframe told of its points: ``tested`` (T,) indices into its cloud, the
-    points above the ground guard; ``free`` and ``occupied`` (T,) the scans that saw each one's place
-    free or occupied; ``followers`` (F,) indices of the untested points that go with those around them."""
+    points above the ground guard; ``free`` (T,) the scans that saw each one's place free;
+    ``occupied_by_gap`` (T, G) the scans that saw it occupied, by their distance in frames from the
+    keyframe, ``gaps`` (G,) increasing; ``followers`` (F,) indices of the untested points that go with
+    those around them."""
 
     tested: np.ndarray
     free: np.ndarray
-    occupied: np.ndarray
+    occupied_by_gap: np.ndarray
+    gaps: np.ndarray
     followers: np.ndarray
+
+    def occupied(self, min_gap: int) -> np.ndarray:
+        """(T,) the scans at least ``min_gap`` frames from the keyframe that saw each place occupied."""
+        return self.occupied_by_gap[:, self.gaps >= min_gap].sum(axis=1, dtype=np.int32)
 
 
 @dataclass
@@ -168,29 +187,31 @@ class MotionFilter:
         kf = q.kf
         tested = np.flatnonzero(q.above_ground)  # only these may be called dynamic: the rest need no test
         cloud = kf.cloud[tested]
-        free = np.zeros(len(tested), np.int32)
-        occupied = np.zeros(len(tested), np.int32)
         p, gap = self.p, [abs(s.index - kf.frame_index) for s in self._scans]
-        tests = [(s, slice(None)) for s, g in zip(self._scans, gap)
+        tests = [(s, slice(None), g) for s, g in zip(self._scans, gap)
                  if p.min_gap_frames <= g <= p.window_frames]
         if p.far_m is not None:  # far points: the scans of a wider window too
             far = np.flatnonzero(np.einsum("ij,ij->i", cloud, cloud) > p.far_m**2)
-            tests += [(s, far) for s, g in zip(self._scans, gap) if p.window_frames < g <= p.far_window_frames
-                      and s.index % p.far_stride_frames == 0 and len(far)]
+            tests += [(s, far, g) for s, g in zip(self._scans, gap)
+                      if p.window_frames < g <= p.far_window_frames and s.index % p.far_stride_frames == 0
+                      and len(far)]
+        gaps = np.unique(np.array([g for _, _, g in tests], np.int64))
+        free = np.zeros(len(tested), np.int32)
+        occupied = np.zeros((len(tested), len(gaps)), np.uint8)  # at most two scans a gap: before, after
 
         # the scans' tests in batches (evidence_many), one for each of the caller's threads
         # (dslam.core.parallel), the points moved into each scan's frame first; counts, so any order
         def evidence(batch):
-            moved = [transform_points(inv(s.T_odom_lidar) @ kf.T_odom_lidar, cloud[r]) for s, r in batch]
-            return list(zip(batch, evidence_many([s.image for s, _ in batch], moved)))
+            moved = [transform_points(inv(s.T_odom_lidar) @ kf.T_odom_lidar, cloud[r]) for s, r, _ in batch]
+            return list(zip(batch, evidence_many([s.image for s, _, _ in batch], moved)))
 
         n = current_threads()
         batches = [b for b in (tests[k::n] for k in range(n)) if b]
         for done in thread_map(evidence, batches):
-            for (_, rows), (f, o) in done:
+            for (_, rows, g), (f, o) in done:
                 free[rows] += f
-                occupied[rows] += o
-        return Evidence(tested, free, occupied, np.flatnonzero(q.follower))
+                occupied[rows, np.searchsorted(gaps, g)] += o
+        return Evidence(tested, free, occupied, gaps, np.flatnonzero(q.follower))
 
 
 def split_by_height(heights: np.ndarray | None, n: int,
@@ -209,10 +230,10 @@ def judge(cloud: np.ndarray, ev: Evidence, p: MotionFilterParams) -> np.ndarray:
     """(N,) bool, the dynamic points of a keyframe's ``cloud`` (N, 3) from what the scans told of them:
     a tested point by its own votes, then by its cluster's (:func:`vote_by_cluster`); a follower with the
     tested points around it (:func:`follow_neighbours`); the rest never."""
-    tested = cloud[ev.tested]
-    flags = (ev.free >= p.min_votes) & (ev.free > p.occupied_weight * ev.occupied)
+    tested, occupied = cloud[ev.tested], ev.occupied(p.occupied_min_gap_frames)
+    flags = (ev.free >= p.min_votes) & (ev.free > p.occupied_weight * occupied)
     if p.cluster_m is not None:
-        flags = vote_by_cluster(tested, flags, ev.free, ev.occupied, p.cluster_m, p.cluster_dynamic_share,
+        flags = vote_by_cluster(tested, flags, ev.free, occupied, p.cluster_m, p.cluster_dynamic_share,
                                 p.cluster_static_share)
     dynamic = np.zeros(len(cloud), bool)
     dynamic[ev.tested] = flags
