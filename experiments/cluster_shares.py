@@ -33,7 +33,7 @@ from dslam.mapping.dynamic import Evidence, judge, split_by_height  # noqa: E402
 
 OCCUPIED_GAPS = (2, 4, 6, 8, 10)  # frames; 2 is min_gap_frames: every scan tested counts as occupied
 DYNAMIC_SHARES = (0.4, 0.45, 0.5, 0.55, 0.6, 0.65)
-STATIC_SHARES = (None, 0.15, 0.2, 0.25, 0.3)
+STATIC_SHARES = (None, 0.15, 0.2, 0.25, 0.3, 0.35)
 STATIC_BUDGET = 0.01  # the goal: at most 1 % of the static points removed
 
 
