@@ -108,7 +108,8 @@ def test_cluster_shares_judges_the_recorded_evidence_as_the_filter_does(tmp_path
     assert text.count("| 2.00 / 99.00* |") == 1 and text.count("0.80 / 95.00^") == 1
     assert text.count("50.00 / 60.00^") == 1  # the held-out robot's table marks the same choice
     line = next(x for x in text.splitlines() if "0.90 / 90.00" in x)  # static 0.15 and 0.25, one line
-    assert line.startswith(f"| {p.follow_above_m} | {p.occupied_min_gap_frames} |") and "2.00 / 99.00*" in line
+    assert line.startswith(f"| {p.follow_above_m} | {p.occupied_min_gap_frames} |")
+    assert "2.00 / 99.00*" in line
     n = len(cluster_shares.DYNAMIC_SHARES) * len(cluster_shares.STATIC_SHARES)
     assert len(cluster_shares.settings(p)) == (len(cluster_shares.OCCUPIED_GAPS) + 1) * n
 
