@@ -230,14 +230,14 @@ and 0.95 / 95.4 %, against 0.92 / 91.2 % and 0.87 / 92.6 % before (`python
 experiments/dynamic_removal.py --config configs/kitti08_2robots.yaml --start 0 --stop 1500`, and
 1600-4071); on the demo's map 94.2 / 96.0 % of
 the dynamic points and 1.03 / 0.99 % of the static ones, against 91.1 / 93.1 % and 0.96 / 0.94 % at
-87d6d2f run beside it. r1 meets both goals; r0 neither, by 0.8 and 0.03 points, and no setting on the
-curve meets both on r0's frames even with ground-truth poses ([docs/map.md](../docs/map.md)). Since
-3e7e55d only the scans at least 6 frames from a keyframe count as seeing a place occupied (a car pacing
+87d6d2f run beside it. r1 met both goals; r0 neither, by 0.8 and 0.03 points, and no setting on that
+curve met both on r0's frames even with ground-truth poses ([docs/map.md](../docs/map.md)). Since
+7654424 only the scans at least 6 frames from a keyframe count as seeing a place occupied (a car pacing
 the robot is still at its place in the nearer ones; `motion_filter.occupied_min_gap_frames`, on the same
 curve with the shares, now 0.5 and 0.3): on r0's frames with ground-truth poses 0.98 / 95.55 %, r1's
-0.89 / 95.82 %; here 0.68 % and 97.4 %, on frames 100-400 1.35 % and 92.3 %; on the demo's map
-(7654424) 95.0 / 96.3 % of the dynamic points and 1.06 / 0.97 % of the static ones. r0 meets the dynamic
-goal and misses the static one by 0.06 points.
+0.89 / 95.82 % (r0's meet both goals now); here 0.68 % and 97.4 %, on frames 100-400 1.35 % and
+92.3 %; on the demo's map (7654424) 95.0 / 96.3 % of the dynamic points and 1.06 / 0.97 % of the static
+ones. There r0 meets the dynamic goal and misses the static one by 0.06 points.
 
 [Repeatability](#repeatabilitymd) is on `kitti`: 12 robot runs at d4476e0 (the two laser blocks, issue
 16's back end), mean joint ATE 0.497 m, variance 0.038, 95 % CI [0.373, 0.621], beside the paper's 0.550

@@ -112,6 +112,11 @@ def scan_meshes(static: list, dynamic: list, T_world_sensor: np.ndarray, beams: 
     return d_local[ok] * t[ok, None], np.isin(gid[ok], list(dyn)).astype(np.uint8)
 
 
+def wall_at(x: float) -> np.ndarray:
+    """Points of a wall across the +x axis at ``x`` metres: 10 m wide (y), 2 m high (z about 0)."""
+    return np.array([[x, y, z] for y in np.linspace(-5, 5, 200) for z in np.linspace(-1, 1, 40)])
+
+
 def street_scene():
     """Ground (z = -1.73 below the sensor's start), a wall along the street, a pole."""
     return [box_mesh((0, 0, -1.83), (200, 200, 0.2)), box_mesh((0, 12, 2.0), (120, 0.5, 8.0)),

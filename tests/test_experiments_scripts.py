@@ -107,11 +107,24 @@ def test_cluster_shares_judges_the_recorded_evidence_as_the_filter_does(tmp_path
     text = cluster_shares.table(rows, ["r0", "r1"], p, "cmd")
     assert text.count("| 2.00 / 99.00* |") == 1 and text.count("0.80 / 95.00^") == 1
     assert text.count("50.00 / 60.00^") == 1  # the held-out robot's table marks the same choice
-    line = next(x for x in text.splitlines() if "0.90 / 90.00" in x)  # static 0.15 and 0.25, one line
+    assert "99.00*" in text and text.count("*") == 3  # the legend's and one a table: the config's row only
+    line = next(x for x in text.splitlines() if "0.90 / 90.00" in x)  # static 0.15 and 0.3, one line
     assert line.startswith(f"| {p.follow_above_m} | {p.occupied_min_gap_frames} |")
     assert "2.00 / 99.00*" in line
     n = len(cluster_shares.DYNAMIC_SHARES) * len(cluster_shares.STATIC_SHARES)
-    assert len(cluster_shares.settings(p)) == (len(cluster_shares.OCCUPIED_GAPS) + 1) * n
+    grid = cluster_shares.settings(p)
+    assert len(grid) == (len(cluster_shares.OCCUPIED_GAPS) + 1) * n
+    assert {q.occupied_min_gap_frames for q in grid if q.follow_above_m is not None} == set(
+        cluster_shares.OCCUPIED_GAPS)
+    without = {q.occupied_min_gap_frames for q in grid if q.follow_above_m is None}
+    assert without == {p.occupied_min_gap_frames}
+
+
+def test_the_shipped_motion_filter_setting_is_the_curves_pick():
+    """cluster_shares.md marks the config's setting (*) and the curve's pick (^) on the same cell in both
+    robots' tables: a default changed without running the curve again fails here."""
+    text = (Path(__file__).resolve().parents[1] / "experiments" / "results" / "cluster_shares.md").read_text()
+    assert text.count("*^") == 2 and text.count("^") == 3  # the legend's, and one a table
 
 
 def test_an_operating_point_is_read_off_the_curve_at_its_threshold():

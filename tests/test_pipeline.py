@@ -101,7 +101,8 @@ def test_the_settings_of_a_part_switched_off_change_nothing_of_the_run(tmp_path)
     off = ["loops.enabled=false", "mapping.enabled=false", "eval.plot=false"]
     other = ["loops.pcm.drift_per_m=0.03", "loops.intra.min_travel_m=5", "loops.ring.n_angles=60",
              "loops.tilt_from_ground=false", "loops.verify=both", "mapping.points.voxel_m=1.0",
-             "mapping.motion_filter.window_frames=4", "mapping.motion_filter.far_m=null",
+             "mapping.motion_filter.window_frames=4", "mapping.motion_filter.occupied_min_gap_frames=2",
+             "mapping.motion_filter.far_m=null",
              "mapping.cross_robot=false", "mapping.points.peer_columns=false"]
     assert load_config(_tiny_config(tmp_path), off + other).loops.pcm.drift_per_m == 0.03  # they take
 

@@ -19,7 +19,8 @@ occupied: a car driving beside or ahead of the robot at nearly its speed has har
 scans (at 20 m the margin is 1.1 m, which a car 1.8 m/s faster than the robot covers in 6 frames), so
 their returns at its points say nothing of whether it moves, and they outvoted the free votes of the
 scans farther off. A static surface is seen occupied from the farther scans too. Free votes count from
-every scan.
+every scan. Scans are kept every ``stride_frames`` (2), so a keyframe on an odd frame sees gaps 3, 5, 7,
+...: for it the gap of 6 is 7 frames.
 
 Objects as a whole (:func:`judge`): a point's own evidence misses parts of a car (a roof with sky behind
 it, a side seen at grazing incidence) and wrongly takes some leaves of a crown, so the tested points are
@@ -70,7 +71,9 @@ class MotionFilterParams(BaseModel):
                                    "place free than this times the scans that saw it occupied (0: any free)")
     occupied_min_gap_frames: int = Field(6, ge=1, description="only scans at least this many frames from "
                                          "the keyframe count as seeing a place occupied: a car driving at "
-                                         "about the robot's speed is still where it was in the nearer ones")
+                                         "about the robot's speed is still where it was in the nearer ones "
+                                         "(scans are kept every stride_frames, so a keyframe on an odd "
+                                         "frame has odd gaps: for it, 6 means 7)")
     cluster_m: float | None = Field(0.5, gt=0, description="voxels of the clusters (objects) a keyframe's "
                                     "tested points are split into (None: no clusters)")
     cluster_dynamic_share: float = Field(0.5, ge=0, lt=1, description="a cluster whose free votes are more "
@@ -97,9 +100,11 @@ class MotionFilterParams(BaseModel):
         if self.follow_above_m is not None and self.follow_above_m >= self.min_height_m:
             raise ValueError(f"follow_above_m ({self.follow_above_m}) must lie below min_height_m "
                              f"({self.min_height_m}): it names untested points; null for none")
-        if self.occupied_min_gap_frames > self.window_frames:
+        last = self.window_frames - self.stride_frames + 1  # the farthest near scan of every keyframe
+        if self.occupied_min_gap_frames > last:
             raise ValueError(f"occupied_min_gap_frames ({self.occupied_min_gap_frames}) must not exceed "
-                             f"window_frames ({self.window_frames}): no scan would count as occupied")
+                             f"window_frames - stride_frames + 1 ({last}): a keyframe's scans lie that far "
+                             "at least, and none would count as occupied")
         if self.far_m is not None and self.far_window_frames <= self.window_frames:
             raise ValueError(f"far_window_frames ({self.far_window_frames}) must exceed window_frames "
                              f"({self.window_frames}) when far_m is set")
