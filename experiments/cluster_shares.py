@@ -1,19 +1,22 @@
 """The motion filter's votes, read off a curve: every setting of the two cluster shares and of the
 nearest scans that count as seeing a place occupied, with and without the low points that follow their
-neighbours, judged on the same evidence, against the truth.
+neighbours, judged on the same evidence, against the truth, whichever frames become keyframes.
 
-    python experiments/cluster_shares.py [--config configs/kitti08_2robots.yaml]
+    python experiments/cluster_shares.py [--config configs/kitti08_2robots.yaml] [--phases 0,1,2,3]
 
-Each robot's frames of the config are filtered once with ground-truth poses (as
-``experiments/dynamic_removal.py`` does, the points within the map's 50 m): the scans' free votes and
-their occupied votes by gap of every keyframe's tested points are kept
+Each robot's frames of the config are filtered with ground-truth poses (as
+``experiments/dynamic_removal.py`` does, the points within the map's 50 m), once for each keyframe
+phase: the keyframe selector started that many frames after the robot's first, so that the keyframes
+fall on other frames, as they do when a run's odometry measures its metres a little differently. The
+scans' free votes and their occupied votes by gap of every keyframe's tested points are kept
 (:class:`~dslam.mapping.dynamic.Evidence`), then judged again (:func:`~dslam.mapping.dynamic.judge`)
 under each setting of ``mapping.motion_filter.occupied_min_gap_frames``, ``cluster_dynamic_share`` and
 ``cluster_static_share`` (followers over ``follow_above_m``), and, at the config's gap, without
-followers. Writes ``cluster_shares.md``: the static and dynamic points removed, a table for each robot,
-the config's own setting marked. The first robot's frames choose the setting (the most dynamic points
-removed with at most 1 % of the static ones); the others' tell how well that choice holds on frames it
-was not read from.
+followers. A setting's figure on a robot is its worst over the phases: the most static points it
+removes and the fewest dynamic ones. Writes ``cluster_shares.md``: a table of those for each robot, the
+config's own setting marked, and each phase's figures for the chosen setting. The first robot's frames
+choose the setting (the most dynamic points removed with at most 1 % of the static ones, in every
+phase); the others' tell how well that choice holds on frames it was not read from.
 """
 
 from __future__ import annotations
@@ -27,9 +30,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import numpy as np  # noqa: E402
 from common import command_line, publish  # noqa: E402
 from dynamic_removal import decide, simulated, simulator_parser  # noqa: E402
+from executors import PoolExecutor, tracked  # noqa: E402
 
 from dslam.core.frame import PointLabel  # noqa: E402
-from dslam.mapping.dynamic import Evidence, judge, split_by_height  # noqa: E402
+from dslam.mapping.dynamic import Evidence, Geometry, judge, split_by_height  # noqa: E402
 
 OCCUPIED_GAPS = (2, 4, 6, 8, 10)  # frames; 2 is min_gap_frames: every scan tested counts as occupied
 DYNAMIC_SHARES = (0.4, 0.45, 0.5, 0.55, 0.6, 0.65)
@@ -37,24 +41,42 @@ STATIC_SHARES = (None, 0.15, 0.2, 0.25, 0.3, 0.35)
 STATIC_BUDGET = 0.01  # the goal: at most 1 % of the static points removed
 
 
-def record(ds, cfg, start: int, stop: int) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, Evidence]]:
+def record(ds, cfg, start: int, stop: int, phase: int = 0) -> list[tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                                         Evidence]]:
     """(cloud, labels, heights over the local ground, evidence) of each keyframe of frames [start, stop),
-    the followers left to each setting (``heights``)."""
+    the first no earlier than ``start + phase``; the followers are left to each setting (``heights``)."""
     evidence = {}
-    decided, heights = decide(ds, cfg, start, stop, lambda kf, ev: evidence.__setitem__(kf.id, ev))
+    decided, heights = decide(ds, cfg, start, stop, lambda kf, ev: evidence.__setitem__(kf.id, ev),
+                              phase=phase)
     return [(k.cloud, k.labels, heights[k.id], evidence[k.id]) for k in decided]
 
 
-def removed(keyframes: list, params) -> tuple[float, float]:
-    """(static, dynamic) shares of the keyframes' points that ``params`` removes."""
-    static = dynamic = n_static = n_dynamic = 0
-    for cloud, labels, heights, ev in keyframes:
-        followers = np.flatnonzero(split_by_height(heights, len(cloud), params)[1])
-        flags = judge(cloud, replace(ev, followers=followers), params)
-        s, d = labels == PointLabel.STATIC, labels == PointLabel.DYNAMIC
-        static, dynamic = static + int(flags[s].sum()), dynamic + int(flags[d].sum())
-        n_static, n_dynamic = n_static + int(s.sum()), n_dynamic + int(d.sum())
-    return static / max(n_static, 1), dynamic / max(n_dynamic, 1)
+class Judged:
+    """Recorded keyframes (:func:`record`), judged under many settings: each keyframe's followers and
+    :class:`~dslam.mapping.dynamic.Geometry` are found once for each height the followers start at."""
+
+    def __init__(self, keyframes: list):
+        self.keyframes, self._found = keyframes, {}
+
+    def _evidence(self, params) -> list[tuple[Evidence, Geometry]]:
+        key = params.follow_above_m, params.cluster_m, params.follow_radius_m
+        if key not in self._found:
+            found = []
+            for cloud, _, heights, ev in self.keyframes:
+                ev = replace(ev, followers=np.flatnonzero(split_by_height(heights, len(cloud), params)[1]))
+                found.append((ev, Geometry.of(cloud, ev, params)))
+            self._found[key] = found
+        return self._found[key]
+
+    def removed(self, params) -> tuple[float, float]:
+        """(static, dynamic) shares of the keyframes' points that ``params`` removes."""
+        static = dynamic = n_static = n_dynamic = 0
+        for (cloud, labels, _, _), (ev, geometry) in zip(self.keyframes, self._evidence(params)):
+            flags = judge(cloud, ev, params, geometry)
+            s, d = labels == PointLabel.STATIC, labels == PointLabel.DYNAMIC
+            static, dynamic = static + int(flags[s].sum()), dynamic + int(flags[d].sum())
+            n_static, n_dynamic = n_static + int(s.sum()), n_dynamic + int(d.sum())
+        return static / max(n_static, 1), dynamic / max(n_dynamic, 1)
 
 
 def settings(base) -> list:
@@ -66,26 +88,39 @@ def settings(base) -> list:
             for f, g in grid for d in DYNAMIC_SHARES for s in STATIC_SHARES]
 
 
+def worst(phases: list[tuple[float, float]]) -> tuple[float, float]:
+    """(the most static, the fewest dynamic) of a setting's (static, dynamic) shares over the phases."""
+    return max(s for s, _ in phases), min(d for _, d in phases)
+
+
 def chosen(rows: list, robot: int) -> int:
-    """The row that removes the most dynamic points of ``robot`` within the static budget."""
-    ok = [i for i, r in enumerate(rows) if r[1][robot][0] <= STATIC_BUDGET]
-    return max(ok, key=lambda i: rows[i][1][robot][1]) if ok else -1
+    """The row that removes the most dynamic points of ``robot`` within the static budget, in the worst
+    of its phases; -1 if none keeps within it."""
+    ok = [i for i, r in enumerate(rows) if worst(r[1][robot])[0] <= STATIC_BUDGET]
+    return max(ok, key=lambda i: worst(rows[i][1][robot])[1]) if ok else -1
 
 
 def _key(p) -> tuple:
     return p.follow_above_m, p.occupied_min_gap_frames, p.cluster_dynamic_share, p.cluster_static_share
 
 
-def table(rows: list, names: list[str], base, command: str) -> str:
+def _pct(shares: tuple[float, float]) -> str:
+    return f"{100 * shares[0]:.2f} / {100 * shares[1]:.2f}"
+
+
+def table(rows: list, names: list[str], base, command: str, phases: list[int]) -> str:
     """One table for each robot: a line for each (followers, occupied gap, dynamic share), a column for
-    each static share; * the config's setting, ^ the one the first robot's frames choose."""
+    each static share, the worst over the phases; * the config's setting, ^ the one the first robot's
+    frames choose. Then each phase's figures of the chosen setting and of the config's."""
     best = chosen(rows, 0)
     statics = list(STATIC_SHARES)
     lines = [f"# The motion filter's votes on a curve\n\n`{command}`\n",
-             "Frame to frame (eq. 4) alone, ground-truth poses; static / dynamic points removed [%]. The "
-             "occupied gap: only scans at least that many frames from the keyframe count as seeing a place "
-             f"occupied. * the config's setting; ^ the most dynamic points of {names[0]} within 1 % of its "
-             "static ones.\n"]
+             "Frame to frame (eq. 4) alone, ground-truth poses, keyframe phases "
+             f"{', '.join(map(str, phases))} (the keyframe selector started that many frames after the "
+             "robot's first). Static / dynamic points removed [%], the worst over the phases: the most "
+             "static and the fewest dynamic. The occupied gap: only scans at least that many frames from "
+             "the keyframe count as seeing a place occupied. * the config's setting; ^ the most dynamic "
+             f"points of {names[0]} within 1 % of its static ones in every phase.\n"]
     for robot, name in enumerate(names):
         head = " | ".join(f"static {'none' if v is None else f'{v:g}'}" for v in statics)
         lines += [f"## {name}\n", f"| followers over [m] | occupied gap | dynamic share | {head} |",
@@ -93,25 +128,58 @@ def table(rows: list, names: list[str], base, command: str) -> str:
         cells: dict[tuple, dict] = {}
         for i, (p, shares) in enumerate(rows):
             mark = ("*" if _key(p) == _key(base) else "") + ("^" if i == best else "")
-            s, d = shares[robot]
-            cells.setdefault(_key(p)[:3], {})[p.cluster_static_share] = f"{100 * s:.2f} / {100 * d:.2f}{mark}"
+            cells.setdefault(_key(p)[:3], {})[p.cluster_static_share] = _pct(worst(shares[robot])) + mark
         for (follow, gap, dynamic), line in cells.items():
             values = " | ".join(line.get(v, "") for v in statics)
-            lines.append(f"| {'none' if follow is None else follow} | {gap} | {dynamic:g} | {values} |")
+            follow = "none" if follow is None else follow
+            lines.append(f"| {follow} | {gap} | {dynamic:g} | {values} |")
         lines.append("")
-    return "\n".join(lines)
+    config = [i for i, (p, _) in enumerate(rows) if _key(p) == _key(base)]
+    picked = [("^ chosen", best)] + [("* config", i) for i in config]
+    lines += ["## By phase\n", "Static / dynamic points removed [%] in each phase.\n",
+              "| setting | followers, gap, shares | robot | " + " | ".join(f"phase {k}" for k in phases)
+              + " |",
+              "|---|---|---|" + "---|" * len(phases)]
+    for what, i in picked:
+        if i < 0:
+            continue
+        p, shares = rows[i]
+        setting = f"{p.follow_above_m}, {p.occupied_min_gap_frames}, {p.cluster_dynamic_share:g} / " \
+                  f"{p.cluster_static_share}"
+        lines += [f"| {what} | {setting} | {name} | " + " | ".join(_pct(x) for x in shares[robot]) + " |"
+                  for robot, name in enumerate(names)]
+    return "\n".join(lines) + "\n"
+
+
+def _curve(job) -> list[tuple[float, float]]:
+    """(static, dynamic) removed under each of :func:`settings` on one robot's frames at one phase."""
+    config, overrides, robot, phase = job
+    a = simulator_parser(__doc__, str(config)).parse_args(sum((["--set", o] for o in overrides), []))
+    cfg, ds = simulated(a, "cluster_shares.py")
+    r = cfg.robots[robot]
+    judged = Judged(record(ds, cfg, r.start, min(r.stop or len(ds), len(ds)), phase))
+    return [judged.removed(p) for p in settings(cfg.mapping.motion_filter)]
 
 
 def main(argv=None) -> None:
-    a = simulator_parser(__doc__, "configs/kitti08_2robots.yaml").parse_args(argv)
-    cfg, ds = simulated(a, "cluster_shares.py")
-    base = cfg.mapping.motion_filter
-    robots = [(r.name, r.start, min(r.stop or len(ds), len(ds))) for r in cfg.robots]
-    recorded = [record(ds, cfg, start, stop) for _, start, stop in robots]
-    from rich.progress import track
-
-    rows = [(p, [removed(k, p) for k in recorded]) for p in track(settings(base), description="settings")]
-    publish(a.out, "cluster_shares", table(rows, [n for n, _, _ in robots], base, command_line()))
+    ap = simulator_parser(__doc__, "configs/kitti08_2robots.yaml")
+    ap.add_argument("--phases", default="0,1,2,3", help="keyframe phases in frames, comma-separated")
+    ap.add_argument("--workers", type=int, default=None, help="processes (default: one per job, the cores)")
+    a = ap.parse_args(argv)
+    try:
+        phases = [int(x) for x in a.phases.split(",")]
+    except ValueError:
+        phases = []
+    if not phases or min(phases) < 0:
+        raise SystemExit(f"--phases {a.phases}: give frames of 0 or more, comma-separated")
+    cfg, _ = simulated(a, "cluster_shares.py")
+    jobs = [(a.config, a.overrides, robot, k) for robot in range(len(cfg.robots)) for k in phases]
+    curves = iter(tracked(PoolExecutor(a.workers).map(_curve, jobs), len(jobs), "robots x phases"))
+    by_robot = [[next(curves) for _ in phases] for _ in cfg.robots]  # the jobs' order
+    rows = [(p, [[curve[i] for curve in robot] for robot in by_robot])
+            for i, p in enumerate(settings(cfg.mapping.motion_filter))]
+    names = [r.name for r in cfg.robots]
+    publish(a.out, "cluster_shares", table(rows, names, cfg.mapping.motion_filter, command_line(), phases))
 
 
 if __name__ == "__main__":

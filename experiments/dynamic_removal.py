@@ -55,11 +55,13 @@ class _KeyframesAt(KeyframeSelector):
 
 
 def decide(ds, cfg, start: int, stop: int, on_evidence=None, poses: np.ndarray | None = None,
-           keyframe_frames: set[int] | None = None) -> tuple[list, dict]:
+           keyframe_frames: set[int] | None = None, phase: int = 0) -> tuple[list, dict]:
     """The keyframes of frames [start, stop), with their ``dynamic`` flags, and each keyframe's points'
     heights over the local ground (by keyframe id). ``on_evidence``: :class:`MotionFilter`'s hook.
     ``poses`` (stop - start, 4, 4): the frames' poses instead of the ground truth (a run's odometry);
-    ``keyframe_frames``: make the keyframes at these frames (dataset indices) instead of by distance."""
+    ``keyframe_frames``: make the keyframes at these frames (dataset indices) instead of by distance;
+    ``phase``: the first keyframe no earlier than frame ``start + phase`` (the scans before it still
+    count), so that the keyframes fall on other frames."""
     selector = (KeyframeSelector(cfg.keyframes) if keyframe_frames is None
                 else _KeyframesAt(cfg.keyframes, keyframe_frames))
     motion = MotionFilter(cfg.mapping.motion_filter, on_evidence)
@@ -67,7 +69,7 @@ def decide(ds, cfg, start: int, stop: int, on_evidence=None, poses: np.ndarray |
     for i in range(start, stop):
         f, T = ds.frame(i), (ds.gt_poses[i] if poses is None else poses[i - start])
         decided += motion.add_scan(i, T, f.points)
-        kf = selector.offer(i, f.t, T, f.points, f.labels)
+        kf = selector.offer(i, f.t, T, f.points, f.labels) if i >= start + phase else None
         if kf is None:
             continue
         near = np.linalg.norm(kf.cloud, axis=1) <= cfg.mapping.points.max_range_m

@@ -123,8 +123,9 @@ def test_dynamic_removal_takes_a_runs_poses_and_keyframes(tmp_path):
 
 
 def test_cluster_shares_judges_the_recorded_evidence_as_the_filter_does(tmp_path):
-    """The sweep's row for the config's own setting is what the filter itself removes, and the chosen row
-    is the most dynamic points within the static budget."""
+    """The sweep's row for the config's own setting is what the filter itself removes, at each keyframe
+    phase; a setting's figure is its worst over the phases, and the chosen row the most dynamic points
+    within the static budget in every phase."""
     import cluster_shares
     import dynamic_removal
 
@@ -133,24 +134,39 @@ def test_cluster_shares_judges_the_recorded_evidence_as_the_filter_does(tmp_path
 
     cfg = load_config(_tiny_config(tmp_path), ["dataset.sim.realism=kitti"])
     ds = build_dataset(cfg.dataset)
-    recorded = cluster_shares.record(ds, cfg, 0, 40)
-    decided, _ = dynamic_removal.decide(ds, cfg, 0, 40)
-    labels = np.concatenate([k.labels for k in decided])
-    flags = np.concatenate([k.dynamic for k in decided])
     p = cfg.mapping.motion_filter
-    assert cluster_shares.removed(recorded, p) == pytest.approx((flags[labels == 0].mean(),
-                                                                  flags[labels == 1].mean()))
+    for phase in (0, 3):
+        recorded = cluster_shares.record(ds, cfg, 0, 40, phase)
+        decided, _ = dynamic_removal.decide(ds, cfg, 0, 40, phase=phase)
+        assert min(k.frame_index for k in decided) >= phase
+        labels = np.concatenate([k.labels for k in decided])
+        flags = np.concatenate([k.dynamic for k in decided])
+        judged = cluster_shares.Judged(recorded)
+        assert judged.removed(p) == pytest.approx((flags[labels == 0].mean(), flags[labels == 1].mean()))
+        other = p.model_copy(update=dict(cluster_dynamic_share=0.4, cluster_static_share=None))
+        assert judged.removed(other) == cluster_shares.Judged(recorded).removed(other)  # found once or not
+    firsts = {ph: cluster_shares.record(ds, cfg, 0, 40, ph)[0][0].shape for ph in (0, 3)}
+    assert firsts[0] != firsts[3]  # another frame's cloud
+    assert cluster_shares.worst([(0.002, 0.97), (0.004, 0.95), (0.003, 0.96)]) == (0.004, 0.95)
     other = p.model_copy(update=dict(cluster_static_share=0.15))
-    rows = [(p, [(0.02, 0.99), (0.1, 0.2)]), (other, [(0.009, 0.90), (0.3, 0.4)]),
-            (other.model_copy(update=dict(occupied_min_gap_frames=4)), [(0.008, 0.95), (0.5, 0.6)])]
+    rows = [(p, [[(0.02, 0.99)], [(0.1, 0.2)]]), (other, [[(0.009, 0.90)], [(0.3, 0.4)]]),
+            (other.model_copy(update=dict(occupied_min_gap_frames=4)), [[(0.008, 0.95)], [(0.5, 0.6)]])]
     assert cluster_shares.chosen(rows, 0) == 2
-    text = cluster_shares.table(rows, ["r0", "r1"], p, "cmd")
+    text = cluster_shares.table(rows, ["r0", "r1"], p, "cmd", [0])
     assert text.count("| 2.00 / 99.00* |") == 1 and text.count("0.80 / 95.00^") == 1
     assert text.count("50.00 / 60.00^") == 1  # the held-out robot's table marks the same choice
-    assert "99.00*" in text and text.count("*") == 3  # the legend's and one a table: the config's row only
+    assert "99.00*" in text and text.count("*") == 5  # the legend's, one a table's, the by-phase rows'
     line = next(x for x in text.splitlines() if "0.90 / 90.00" in x)  # static 0.15 and 0.3, one line
     assert line.startswith(f"| {p.follow_above_m} | {p.occupied_min_gap_frames} |")
     assert "2.00 / 99.00*" in line
+    # in two phases: the best on average (0.95 % static) is over the budget in one of them
+    rows = [(p, [[(0.011, 0.99), (0.008, 0.99)], [(0, 0)] * 2]), (other, [[(0.009, 0.95), (0.01, 0.94)],
+                                                                         [(0, 0)] * 2])]
+    assert cluster_shares.chosen(rows, 0) == 1
+    text = cluster_shares.table(rows, ["r0", "r1"], p, "cmd", [0, 2])
+    assert "| 1.00 / 94.00^ |" in text and "1.10 / 99.00*" in text
+    assert "| ^ chosen | " in text and "| r0 | 0.90 / 95.00 | 1.00 / 94.00 |" in text
+    assert "phase 0 | phase 2" in text
     n = len(cluster_shares.DYNAMIC_SHARES) * len(cluster_shares.STATIC_SHARES)
     grid = cluster_shares.settings(p)
     assert len(grid) == (len(cluster_shares.OCCUPIED_GAPS) + 1) * n
@@ -158,6 +174,30 @@ def test_cluster_shares_judges_the_recorded_evidence_as_the_filter_does(tmp_path
         cluster_shares.OCCUPIED_GAPS)
     without = {q.occupied_min_gap_frames for q in grid if q.follow_above_m is None}
     assert without == {p.occupied_min_gap_frames}
+
+
+def test_cluster_shares_runs_each_robot_and_phase_and_gathers_them_in_order(tmp_path):
+    """The whole script on a tiny input in two processes: each robot's by-phase figures are that robot's
+    frames at that phase, and a bad --phases is a one-line error."""
+    import cluster_shares
+
+    from dslam.config import load_config
+    from dslam.datasets.registry import build_dataset
+
+    config, res = _tiny_config(tmp_path), tmp_path / "res"
+    sets = ["--set", "robots.1.reverse=false", "--set", "dataset.sim.traffic_enabled=false"]
+    cluster_shares.main(["--config", str(config), "--out", str(res), "--phases", "0,2", "--workers", "2"]
+                        + sets)
+    text = (res / "cluster_shares.md").read_text()
+    cfg = load_config(config, [sets[1], sets[3]])
+    ds = build_dataset(cfg.dataset)
+    p = cfg.mapping.motion_filter
+    r1 = cfg.robots[1]
+    s, d = cluster_shares.Judged(cluster_shares.record(ds, cfg, r1.start, r1.stop, 2)).removed(p)
+    config_r1 = next(x for x in text.splitlines() if x.startswith("| * config |") and "| r1 |" in x)
+    assert config_r1.endswith(f"| {100 * s:.2f} / {100 * d:.2f} |")
+    with pytest.raises(SystemExit, match="--phases 0,x"):
+        cluster_shares.main(["--config", str(config), "--out", str(res), "--phases", "0,x"])
 
 
 def test_the_shipped_motion_filter_setting_is_the_curves_pick():

@@ -1,6 +1,6 @@
 import numpy as np
 
-from dslam.mapping.clusters import follow_neighbours, vote_by_cluster, voxel_clusters
+from dslam.mapping.clusters import Neighbourhood, vote_by_cluster, voxel_clusters
 
 
 def _box(centre, side=1.0, n=200, seed=0):
@@ -52,9 +52,12 @@ def test_low_points_follow_most_of_the_tested_points_around_them():
     flags = np.r_[np.ones(200, bool), np.zeros(200, bool)]
     flags[:40] = False  # 80 % of the car
     low = np.array([[0.0, 0.0, 0.15], [5.0, 0.0, 0.15], [20.0, 0.0, 0.15]])  # under the car, the wall, alone
-    assert follow_neighbours(low, tested, flags, 0.75).tolist() == [True, False, False]
-    assert not follow_neighbours(low, tested, np.zeros(400, bool), 0.75).any()
-    assert len(follow_neighbours(np.zeros((0, 3)), tested, flags, 0.75)) == 0
+    around = Neighbourhood(low, tested, 0.75)  # found once, asked of every set of flags
+    assert around.follow(flags).tolist() == [True, False, False]
+    assert not around.follow(np.zeros(400, bool)).any()
+    assert around.follow(~flags).tolist() == [False, True, False]  # the wall's now
+    assert len(Neighbourhood(np.zeros((0, 3)), tested, 0.75).follow(flags)) == 0
+    assert not Neighbourhood(low, np.zeros((0, 3)), 0.75).follow(np.zeros(0, bool)).any()
 
 
 def test_the_shares_and_the_majority_are_strict():
@@ -68,5 +71,6 @@ def test_the_shares_and_the_majority_are_strict():
     at_static = vote_by_cluster(box, flags, *_votes(200, 1, 3), 0.5, 0.4, 0.25)  # 1 / 4 = 0.25 free
     assert np.array_equal(at_static, flags)
     four = np.array([[0.1, 0, 0], [-0.1, 0, 0], [0, 0.1, 0], [0, -0.1, 0]])
-    assert not follow_neighbours(np.zeros((1, 3)), four, np.array([True, True, False, False]), 0.5)[0]
-    assert follow_neighbours(np.zeros((1, 3)), four, np.array([True, True, True, False]), 0.5)[0]
+    around = Neighbourhood(np.zeros((1, 3)), four, 0.5)
+    assert not around.follow(np.array([True, True, False, False]))[0]
+    assert around.follow(np.array([True, True, True, False]))[0]

@@ -83,8 +83,9 @@ def test_the_low_edge_of_a_car_goes_with_the_car_and_the_road_stays():
 def test_a_keyframe_is_judged_by_its_clusters_votes_and_its_followers_by_the_judged_points():
     """judge: a car whose points are mostly unflagged (no votes of their own) but whose votes are mostly
     free goes whole, and its low point with it (followers take the cluster's verdict, not the points' own
-    flags); a crown whose few flagged leaves are outvoted by its occupied votes stays whole."""
-    from dslam.mapping.dynamic import Evidence, judge
+    flags); a crown whose few flagged leaves are outvoted by its occupied votes stays whole. The
+    keyframe's geometry, found once, judges it as afresh under other votes."""
+    from dslam.mapping.dynamic import Evidence, Geometry, judge
 
     rng = np.random.default_rng(0)
     car = rng.uniform(-0.5, 0.5, (40, 3)) + (10.0, 0.0, 1.0)
@@ -100,6 +101,12 @@ def test_a_keyframe_is_judged_by_its_clusters_votes_and_its_followers_by_the_jud
     assert dyn[:40].all() and dyn[80] and not dyn[40:80].any()
     own = judge(cloud, ev, MotionFilterParams(cluster_m=None))  # the points' own flags alone
     assert own[:10].all() and not own[10:40].any() and own[40:50].all() and not own[80]
+    g = Geometry.of(cloud, ev, MotionFilterParams(cluster_dynamic_share=0.9))  # the votes play no part
+    for q in (MotionFilterParams(), MotionFilterParams(cluster_dynamic_share=0.2, cluster_static_share=None),
+              MotionFilterParams(occupied_min_gap_frames=12, min_votes=3)):
+        assert np.array_equal(judge(cloud, ev, q, g), judge(cloud, ev, q))
+    crown_too = MotionFilterParams(cluster_dynamic_share=0.1, cluster_static_share=None)
+    assert judge(cloud, ev, crown_too, g)[40:80].all()
 
 
 def test_only_the_farther_scans_count_as_seeing_a_place_occupied():

@@ -41,14 +41,16 @@ def voxel_clusters(points: np.ndarray, cell_m: float) -> tuple[np.ndarray, int]:
 
 
 def vote_by_cluster(points: np.ndarray, flags: np.ndarray, free: np.ndarray, occupied: np.ndarray,
-                    cell_m: float, dynamic_share: float, static_share: float | None) -> np.ndarray:
+                    cell_m: float, dynamic_share: float, static_share: float | None,
+                    clusters: tuple[np.ndarray, int] | None = None) -> np.ndarray:
     """``flags`` (N,) bool decided again by each cluster's evidence as a whole (:func:`voxel_clusters`):
     of all the votes its points got (``free`` and ``occupied`` (N,) counts of the scans that saw each
     point's place free or occupied), a cluster with a share of free votes above ``dynamic_share`` is
     dynamic whole, its points without evidence of their own included; one below ``static_share`` (None:
-    none) is static whole, its points' own flags cleared; the others keep their points' flags."""
+    none) is static whole, its points' own flags cleared; the others keep their points' flags.
+    ``clusters``: :func:`voxel_clusters` of ``points`` at ``cell_m``, if already known."""
     flags = np.asarray(flags, bool)
-    cluster, n = voxel_clusters(points, cell_m)
+    cluster, n = voxel_clusters(points, cell_m) if clusters is None else clusters
     if n == 0:
         return flags.copy()
     f = np.bincount(cluster, weights=np.asarray(free, float), minlength=n)
@@ -61,16 +63,26 @@ def vote_by_cluster(points: np.ndarray, flags: np.ndarray, free: np.ndarray, occ
     return out
 
 
-def follow_neighbours(points: np.ndarray, neighbours: np.ndarray, neighbour_flags: np.ndarray,
-                      radius_m: float) -> np.ndarray:
-    """(N,) bool: for each of ``points`` (N, 3), whether most of the ``neighbours`` (M, 3) within
-    ``radius_m`` of it are flagged (``neighbour_flags`` (M,) bool); a point with none near stays False."""
-    from scipy.spatial import cKDTree
+class Neighbourhood:
+    """Which of the ``neighbours`` (M, 3) lie within ``radius_m`` of each of ``points`` (N, 3), found once
+    so that many sets of the neighbours' flags can be asked of it (:meth:`follow`)."""
 
-    out = np.zeros(len(points), bool)
-    neighbour_flags = np.asarray(neighbour_flags, bool)
-    if len(points) == 0 or not neighbour_flags.any():
-        return out
-    near = cKDTree(neighbours).query_ball_point(points, radius_m, return_length=True)
-    flagged = cKDTree(neighbours[neighbour_flags]).query_ball_point(points, radius_m, return_length=True)
-    return (near > 0) & (2 * flagged > near)
+    def __init__(self, points: np.ndarray, neighbours: np.ndarray, radius_m: float):
+        from scipy.spatial import cKDTree
+
+        self.n = len(points)
+        if self.n == 0 or len(neighbours) == 0:
+            self.point, self.neighbour = np.zeros(0, np.int64), np.zeros(0, np.int64)
+            return
+        near = cKDTree(neighbours).query_ball_point(points, radius_m)
+        self.point = np.repeat(np.arange(self.n), [len(x) for x in near])
+        self.neighbour = np.fromiter((j for x in near for j in x), np.int64, len(self.point))
+
+    def follow(self, neighbour_flags: np.ndarray) -> np.ndarray:
+        """(N,) bool: whether most of each point's neighbours are flagged (``neighbour_flags`` (M,) bool);
+        a point with none near stays False."""
+        near = np.bincount(self.point, minlength=self.n)
+        flagged = np.bincount(self.point, weights=np.asarray(neighbour_flags, bool)[self.neighbour],
+                              minlength=self.n)
+        return (near > 0) & (2 * flagged > near)
+

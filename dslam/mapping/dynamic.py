@@ -59,7 +59,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from dslam.core.geometry import inv, transform_points
 from dslam.core.parallel import current_threads, thread_map
-from dslam.mapping.clusters import follow_neighbours, vote_by_cluster
+from dslam.mapping.clusters import Neighbourhood, vote_by_cluster, voxel_clusters
 from dslam.mapping.rangeimage import RangeImage, RangeImageParams, evidence_many
 
 
@@ -238,16 +238,37 @@ def split_by_height(heights: np.ndarray | None, n: int,
     return tested, (~tested & (heights > low) if low is not None else np.zeros(n, bool))
 
 
-def judge(cloud: np.ndarray, ev: Evidence, p: MotionFilterParams) -> np.ndarray:
+@dataclass(frozen=True)
+class Geometry:
+    """What of a keyframe's judgement its points settle alone, whatever the votes: the clusters of its
+    tested points (:func:`~dslam.mapping.clusters.voxel_clusters` at ``cluster_m``, None without the
+    cluster vote) and the tested points around each follower (within ``follow_radius_m``). Found once
+    (:meth:`of`), it judges the keyframe under every setting with the same cluster size, radius and
+    followers."""
+
+    clusters: tuple[np.ndarray, int] | None
+    around: Neighbourhood
+
+    @classmethod
+    def of(cls, cloud: np.ndarray, ev: Evidence, p: MotionFilterParams) -> Geometry:
+        tested = cloud[ev.tested]
+        return cls(None if p.cluster_m is None else voxel_clusters(tested, p.cluster_m),
+                   Neighbourhood(cloud[ev.followers], tested, p.follow_radius_m))
+
+
+def judge(cloud: np.ndarray, ev: Evidence, p: MotionFilterParams,
+          geometry: Geometry | None = None) -> np.ndarray:
     """(N,) bool, the dynamic points of a keyframe's ``cloud`` (N, 3) from what the scans told of them:
     a tested point by its own votes, then by its cluster's (:func:`vote_by_cluster`); a follower with the
-    tested points around it (:func:`follow_neighbours`); the rest never."""
-    tested, occupied = cloud[ev.tested], ev.occupied(p.occupied_min_gap_frames)
+    tested points around it (:class:`Neighbourhood`); the rest never. ``geometry``: the keyframe's
+    :class:`Geometry` under ``p``, if already found."""
+    g = Geometry.of(cloud, ev, p) if geometry is None else geometry
+    occupied = ev.occupied(p.occupied_min_gap_frames)
     flags = (ev.free >= p.min_votes) & (ev.free > p.occupied_weight * occupied)
     if p.cluster_m is not None:
-        flags = vote_by_cluster(tested, flags, ev.free, occupied, p.cluster_m, p.cluster_dynamic_share,
-                                p.cluster_static_share)
+        flags = vote_by_cluster(cloud[ev.tested], flags, ev.free, occupied, p.cluster_m,
+                                p.cluster_dynamic_share, p.cluster_static_share, g.clusters)
     dynamic = np.zeros(len(cloud), bool)
     dynamic[ev.tested] = flags
-    dynamic[ev.followers] = follow_neighbours(cloud[ev.followers], tested, flags, p.follow_radius_m)
+    dynamic[ev.followers] = g.around.follow(flags)
     return dynamic
