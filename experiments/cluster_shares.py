@@ -33,7 +33,7 @@ from dynamic_removal import decide, simulated, simulator_parser  # noqa: E402
 from executors import PoolExecutor, tracked  # noqa: E402
 
 from dslam.core.frame import PointLabel  # noqa: E402
-from dslam.mapping.dynamic import Evidence, Geometry, judge, split_by_height  # noqa: E402
+from dslam.mapping.dynamic import Evidence, Geometry, judge  # noqa: E402
 
 OCCUPIED_GAPS = (2, 4, 6, 8, 10)  # frames; 2 is min_gap_frames: every scan tested counts as occupied
 DYNAMIC_SHARES = (0.4, 0.45, 0.5, 0.55, 0.6, 0.65)
@@ -53,7 +53,9 @@ def record(ds, cfg, start: int, stop: int, phase: int = 0) -> list[tuple[np.ndar
 
 class Judged:
     """Recorded keyframes (:func:`record`), judged under many settings: each keyframe's followers and
-    :class:`~dslam.mapping.dynamic.Geometry` are found once for each height the followers start at."""
+    :class:`~dslam.mapping.dynamic.Geometry` are found once for each height the followers start at. The
+    tested points are the recording's, so a setting may differ from it in its votes, shares, occupied gap
+    and followers only."""
 
     def __init__(self, keyframes: list):
         self.keyframes, self._found = keyframes, {}
@@ -63,7 +65,7 @@ class Judged:
         if key not in self._found:
             found = []
             for cloud, _, heights, ev in self.keyframes:
-                ev = replace(ev, followers=np.flatnonzero(split_by_height(heights, len(cloud), params)[1]))
+                ev = replace(ev, followers=_followers(ev, heights, params.follow_above_m))
                 found.append((ev, Geometry.of(cloud, ev, params)))
             self._found[key] = found
         return self._found[key]
@@ -77,6 +79,15 @@ class Judged:
             static, dynamic = static + int(flags[s].sum()), dynamic + int(flags[d].sum())
             n_static, n_dynamic = n_static + int(s.sum()), n_dynamic + int(d.sum())
         return static / max(n_static, 1), dynamic / max(n_dynamic, 1)
+
+
+def _followers(ev: Evidence, heights: np.ndarray, above_m: float | None) -> np.ndarray:
+    """Indices of the untested points higher than ``above_m`` over the ground (None: none)."""
+    if above_m is None or heights is None:  # no followers, or no ground known: every point tested
+        return np.zeros(0, np.int64)
+    untested = np.ones(len(heights), bool)
+    untested[ev.tested] = False
+    return np.flatnonzero(untested & (heights > above_m))
 
 
 def settings(base) -> list:
@@ -95,7 +106,7 @@ def worst(phases: list[tuple[float, float]]) -> tuple[float, float]:
 
 def chosen(rows: list, robot: int) -> int:
     """The row that removes the most dynamic points of ``robot`` within the static budget, in the worst
-    of its phases; -1 if none keeps within it."""
+    of its phases (of equals, the first); -1 if none keeps within it."""
     ok = [i for i, r in enumerate(rows) if worst(r[1][robot])[0] <= STATIC_BUDGET]
     return max(ok, key=lambda i: worst(rows[i][1][robot])[1]) if ok else -1
 
@@ -135,7 +146,8 @@ def table(rows: list, names: list[str], base, command: str, phases: list[int]) -
             lines.append(f"| {follow} | {gap} | {dynamic:g} | {values} |")
         lines.append("")
     config = [i for i, (p, _) in enumerate(rows) if _key(p) == _key(base)]
-    picked = [("^ chosen", best)] + [("* config", i) for i in config]
+    picked = [("*^ chosen, the config's" if best in config else "^ chosen", best)] + [
+        ("* config", i) for i in config if i != best]
     lines += ["## By phase\n", "Static / dynamic points removed [%] in each phase.\n",
               "| setting | followers, gap, shares | robot | " + " | ".join(f"phase {k}" for k in phases)
               + " |",
@@ -144,8 +156,8 @@ def table(rows: list, names: list[str], base, command: str, phases: list[int]) -
         if i < 0:
             continue
         p, shares = rows[i]
-        setting = f"{p.follow_above_m}, {p.occupied_min_gap_frames}, {p.cluster_dynamic_share:g} / " \
-                  f"{p.cluster_static_share}"
+        follow, static = ("none" if v is None else v for v in (p.follow_above_m, p.cluster_static_share))
+        setting = f"{follow}, {p.occupied_min_gap_frames}, {p.cluster_dynamic_share:g} / {static}"
         lines += [f"| {what} | {setting} | {name} | " + " | ".join(_pct(x) for x in shares[robot]) + " |"
                   for robot, name in enumerate(names)]
     return "\n".join(lines) + "\n"
@@ -157,7 +169,10 @@ def _curve(job) -> list[tuple[float, float]]:
     a = simulator_parser(__doc__, str(config)).parse_args(sum((["--set", o] for o in overrides), []))
     cfg, ds = simulated(a, "cluster_shares.py")
     r = cfg.robots[robot]
-    judged = Judged(record(ds, cfg, r.start, min(r.stop or len(ds), len(ds)), phase))
+    keyframes = record(ds, cfg, r.start, min(r.stop or len(ds), len(ds)), phase)
+    if not keyframes:
+        raise SystemExit(f"--phases {phase}: no keyframe on {r.name}'s frames from that phase")
+    judged = Judged(keyframes)
     return [judged.removed(p) for p in settings(cfg.mapping.motion_filter)]
 
 
@@ -174,8 +189,8 @@ def main(argv=None) -> None:
         raise SystemExit(f"--phases {a.phases}: give frames of 0 or more, comma-separated")
     cfg, _ = simulated(a, "cluster_shares.py")
     jobs = [(a.config, a.overrides, robot, k) for robot in range(len(cfg.robots)) for k in phases]
-    curves = iter(tracked(PoolExecutor(a.workers).map(_curve, jobs), len(jobs), "robots x phases"))
-    by_robot = [[next(curves) for _ in phases] for _ in cfg.robots]  # the jobs' order
+    curves = list(tracked(PoolExecutor(a.workers).map(_curve, jobs), len(jobs), "robots x phases"))
+    by_robot = [curves[r * len(phases):(r + 1) * len(phases)] for r in range(len(cfg.robots))]  # jobs' order
     rows = [(p, [[curve[i] for curve in robot] for robot in by_robot])
             for i, p in enumerate(settings(cfg.mapping.motion_filter))]
     names = [r.name for r in cfg.robots]

@@ -143,8 +143,9 @@ def test_cluster_shares_judges_the_recorded_evidence_as_the_filter_does(tmp_path
         flags = np.concatenate([k.dynamic for k in decided])
         judged = cluster_shares.Judged(recorded)
         assert judged.removed(p) == pytest.approx((flags[labels == 0].mean(), flags[labels == 1].mean()))
-        other = p.model_copy(update=dict(cluster_dynamic_share=0.4, cluster_static_share=None))
-        assert judged.removed(other) == cluster_shares.Judged(recorded).removed(other)  # found once or not
+        for other in (p.model_copy(update=dict(cluster_dynamic_share=0.4, cluster_static_share=None)),
+                      p.model_copy(update=dict(follow_above_m=None)), p):  # each found once, then asked again
+            assert judged.removed(other) == cluster_shares.Judged(recorded).removed(other)
     firsts = {ph: cluster_shares.record(ds, cfg, 0, 40, ph)[0][0].shape for ph in (0, 3)}
     assert firsts[0] != firsts[3]  # another frame's cloud
     assert cluster_shares.worst([(0.002, 0.97), (0.004, 0.95), (0.003, 0.96)]) == (0.004, 0.95)
@@ -167,6 +168,9 @@ def test_cluster_shares_judges_the_recorded_evidence_as_the_filter_does(tmp_path
     assert "| 1.00 / 94.00^ |" in text and "1.10 / 99.00*" in text
     assert "| ^ chosen | " in text and "| r0 | 0.90 / 95.00 | 1.00 / 94.00 |" in text
     assert "phase 0 | phase 2" in text
+    rows = [(p, [[(0.009, 0.97)], [(0, 0)]]), (other, [[(0.009, 0.95)], [(0, 0)]])]  # the config's is best
+    text = cluster_shares.table(rows, ["r0", "r1"], p, "cmd", [0])
+    assert text.count("| *^ chosen, the config's |") == 2 and "| * config |" not in text
     n = len(cluster_shares.DYNAMIC_SHARES) * len(cluster_shares.STATIC_SHARES)
     grid = cluster_shares.settings(p)
     assert len(grid) == (len(cluster_shares.OCCUPIED_GAPS) + 1) * n
@@ -185,34 +189,41 @@ def test_cluster_shares_runs_each_robot_and_phase_and_gathers_them_in_order(tmp_
     from dslam.datasets.registry import build_dataset
 
     config, res = _tiny_config(tmp_path), tmp_path / "res"
-    sets = ["--set", "robots.1.reverse=false", "--set", "dataset.sim.traffic_enabled=false"]
-    cluster_shares.main(["--config", str(config), "--out", str(res), "--phases", "0,2", "--workers", "2"]
+    sets = ["--set", "robots.1.reverse=false", "--set", "dataset.sim.realism=kitti"]
+    cluster_shares.main(["--config", str(config), "--out", str(res), "--phases", "0,3", "--workers", "2"]
                         + sets)
     text = (res / "cluster_shares.md").read_text()
     cfg = load_config(config, [sets[1], sets[3]])
     ds = build_dataset(cfg.dataset)
     p = cfg.mapping.motion_filter
-    r1 = cfg.robots[1]
-    s, d = cluster_shares.Judged(cluster_shares.record(ds, cfg, r1.start, r1.stop, 2)).removed(p)
-    config_r1 = next(x for x in text.splitlines() if x.startswith("| * config |") and "| r1 |" in x)
-    assert config_r1.endswith(f"| {100 * s:.2f} / {100 * d:.2f} |")
+    for r in cfg.robots:
+        cells = [cluster_shares.Judged(cluster_shares.record(ds, cfg, r.start, r.stop, k)).removed(p)
+                 for k in (0, 3)]
+        assert cells[0] != cells[1]  # the phases differ, so a phase mixed up shows
+        line = next(x for x in text.splitlines() if "config" in x and f"| {r.name} |" in x)
+        assert line.endswith(" | ".join(f"{100 * s:.2f} / {100 * d:.2f}" for s, d in cells) + " |")
     with pytest.raises(SystemExit, match="--phases 0,x"):
         cluster_shares.main(["--config", str(config), "--out", str(res), "--phases", "0,x"])
 
 
 def test_the_shipped_motion_filter_setting_is_the_curves_pick():
     """cluster_shares.md marks the config's setting (*) and the curve's pick (^) on the same cell in both
-    robots' tables, and that cell is today's default: a default changed without running the curve again,
-    or a table whose runs had another default (its rows without followers are at the config's gap), fails
-    here."""
+    robots' tables and in the by-phase lines, and that cell is today's default: a default changed without
+    running the curve again, or a table whose runs had another default (its rows without followers are at
+    the config's gap), fails here."""
     import cluster_shares
 
     from dslam.mapping.dynamic import MotionFilterParams
 
     text = (Path(__file__).resolve().parents[1] / "experiments" / "results" / "cluster_shares.md").read_text()
-    assert text.count("*^") == 2 and text.count("^") == 3  # the legend's, and one a table
     p = MotionFilterParams()
-    rows = [line.strip("|").split("|") for line in text.splitlines() if line.startswith(("| 0.", "| none"))]
+    lines = [line for line in text.splitlines() if line.startswith(("| 0.", "| none"))]
+    assert sum(line.count("*^") for line in lines) == 2 and sum(line.count("^") for line in lines) == 2
+    by_phase = [line for line in text.splitlines() if "chosen" in line]
+    assert len(by_phase) == 2 and all(line.startswith("| *^ chosen, the config's | ") for line in by_phase)
+    setting = f"{p.follow_above_m}, {p.occupied_min_gap_frames}, {p.cluster_dynamic_share:g} / "
+    assert all(f"| {setting}{p.cluster_static_share} |" in line for line in by_phase)
+    rows = [line.strip("|").split("|") for line in lines]
     for row in (r for r in rows if "*^" in "".join(r)):
         cell = next(i for i, c in enumerate(row) if "*^" in c)
         assert (float(row[0]), int(row[1]), float(row[2])) == (p.follow_above_m, p.occupied_min_gap_frames,

@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from dslam.mapping.clusters import Neighbourhood, vote_by_cluster, voxel_clusters
 
@@ -58,6 +59,8 @@ def test_low_points_follow_most_of_the_tested_points_around_them():
     assert around.follow(~flags).tolist() == [False, True, False]  # the wall's now
     assert len(Neighbourhood(np.zeros((0, 3)), tested, 0.75).follow(flags)) == 0
     assert not Neighbourhood(low, np.zeros((0, 3)), 0.75).follow(np.zeros(0, bool)).any()
+    with pytest.raises(ValueError, match="399 flags for 400 neighbours"):
+        around.follow(flags[1:])
 
 
 def test_the_shares_and_the_majority_are_strict():

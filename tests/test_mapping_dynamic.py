@@ -107,6 +107,8 @@ def test_a_keyframe_is_judged_by_its_clusters_votes_and_its_followers_by_the_jud
         assert np.array_equal(judge(cloud, ev, q, g), judge(cloud, ev, q))
     crown_too = MotionFilterParams(cluster_dynamic_share=0.1, cluster_static_share=None)
     assert judge(cloud, ev, crown_too, g)[40:80].all()
+    with pytest.raises(ValueError, match="another cluster size"):
+        judge(cloud, ev, MotionFilterParams(cluster_m=1.0), g)
 
 
 def test_only_the_farther_scans_count_as_seeing_a_place_occupied():

@@ -64,13 +64,14 @@ def vote_by_cluster(points: np.ndarray, flags: np.ndarray, free: np.ndarray, occ
 
 
 class Neighbourhood:
-    """Which of the ``neighbours`` (M, 3) lie within ``radius_m`` of each of ``points`` (N, 3), found once
-    so that many sets of the neighbours' flags can be asked of it (:meth:`follow`)."""
+    """Which of the ``neighbours`` (M, 3) lie within ``radius_m`` of each of ``points`` (N, 3), both in
+    one frame, in metres; found once so that many sets of the neighbours' flags can be asked of it
+    (:meth:`follow`)."""
 
     def __init__(self, points: np.ndarray, neighbours: np.ndarray, radius_m: float):
         from scipy.spatial import cKDTree
 
-        self.n = len(points)
+        self.n, self.m = len(points), len(neighbours)
         if self.n == 0 or len(neighbours) == 0:
             self.point, self.neighbour = np.zeros(0, np.int64), np.zeros(0, np.int64)
             return
@@ -81,6 +82,8 @@ class Neighbourhood:
     def follow(self, neighbour_flags: np.ndarray) -> np.ndarray:
         """(N,) bool: whether most of each point's neighbours are flagged (``neighbour_flags`` (M,) bool);
         a point with none near stays False."""
+        if len(neighbour_flags) != self.m:
+            raise ValueError(f"{len(neighbour_flags)} flags for {self.m} neighbours")
         near = np.bincount(self.point, minlength=self.n)
         flagged = np.bincount(self.point, weights=np.asarray(neighbour_flags, bool)[self.neighbour],
                               minlength=self.n)

@@ -244,16 +244,25 @@ class Geometry:
     tested points (:func:`~dslam.mapping.clusters.voxel_clusters` at ``cluster_m``, None without the
     cluster vote) and the tested points around each follower (within ``follow_radius_m``). Found once
     (:meth:`of`), it judges the keyframe under every setting with the same cluster size, radius and
-    followers."""
+    followers (:func:`judge` checks)."""
 
     clusters: tuple[np.ndarray, int] | None
     around: Neighbourhood
+    cluster_m: float | None
+    radius_m: float
+    followers: np.ndarray
 
     @classmethod
     def of(cls, cloud: np.ndarray, ev: Evidence, p: MotionFilterParams) -> Geometry:
         tested = cloud[ev.tested]
         return cls(None if p.cluster_m is None else voxel_clusters(tested, p.cluster_m),
-                   Neighbourhood(cloud[ev.followers], tested, p.follow_radius_m))
+                   Neighbourhood(cloud[ev.followers], tested, p.follow_radius_m), p.cluster_m,
+                   p.follow_radius_m, ev.followers)
+
+    def fits(self, ev: Evidence, p: MotionFilterParams) -> bool:
+        """Whether this geometry is the one :meth:`of` finds for ``ev`` under ``p``."""
+        return (self.cluster_m == p.cluster_m and self.radius_m == p.follow_radius_m
+                and np.array_equal(self.followers, ev.followers))
 
 
 def judge(cloud: np.ndarray, ev: Evidence, p: MotionFilterParams,
@@ -263,6 +272,8 @@ def judge(cloud: np.ndarray, ev: Evidence, p: MotionFilterParams,
     tested points around it (:class:`Neighbourhood`); the rest never. ``geometry``: the keyframe's
     :class:`Geometry` under ``p``, if already found."""
     g = Geometry.of(cloud, ev, p) if geometry is None else geometry
+    if not g.fits(ev, p):
+        raise ValueError("the geometry was found for another cluster size, radius or followers")
     occupied = ev.occupied(p.occupied_min_gap_frames)
     flags = (ev.free >= p.min_votes) & (ev.free > p.occupied_weight * occupied)
     if p.cluster_m is not None:
