@@ -48,7 +48,7 @@ EXPERIMENTS = [  # (results file, what it reproduces, command)
     ("dynamic_removal.md", "which points dynamic point removal takes, against the simulator's truth",
      ["experiments/dynamic_removal.py"]),
     ("cluster_shares.md", "the motion filter's cluster vote, occupied gap and low followers, every setting "
-     "on one curve",
+     "on one curve, each judged by its worst keyframe phase",
      ["experiments/cluster_shares.py"]),
     ("eq5_margin.md", "what eq. 5 removes from the demo's map, and with a wider margin around obstacles",
      ["experiments/eq5_margin.py", "--run", "results"]),
@@ -241,7 +241,12 @@ every keyframe is tested at the same gaps, counted from its own frame (a keyfram
 gaps 3, 5, ..., 19 before, and its occupied gap of 6 was 7 frames), and the curve run again picks gap 8
 with shares 0.6 / 0.2: 1.00 / 95.77 % on r0's frames, 0.98 / 96.08 % on r1's; here 0.80 % and
 97.1 %, on frames 100-400 1.37 % and 93.3 %. On the demo's map (618e248) 94.9 / 97.1 % of the dynamic points and 1.07 / 1.06 % of the static ones: r0
-misses both goals, by 0.14 and 0.07 points, r1 the static one.
+missed both goals, by 0.14 and 0.07 points, r1 the static one. Since 4b4fba6 the curve judges each
+setting by its worst of four keyframe phases (the selector started 0-3 frames later; the figure moved by
+up to 1.3 points of dynamic with them) and picks gap 6 with shares 0.55 / 0.2: on r0's frames at worst
+0.99 / 94.36 %, on r1's 0.92 / 95.96 %; here 0.74 % and 97.1 %, on frames 100-400 1.28 % and 93.3 %.
+On the demo's map (4b4fba6) 94.9 / 96.5 % of the dynamic points and 1.02 / 1.00 % of the static ones:
+r1 meets both goals, r0 misses both, by 0.13 and 0.015 points.
 
 [Repeatability](#repeatabilitymd) is on `kitti`: 12 robot runs at d4476e0 (the two laser blocks, issue
 16's back end), mean joint ATE 0.497 m, variance 0.038, 95 % CI [0.373, 0.621], beside the paper's 0.550
