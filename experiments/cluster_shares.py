@@ -1,6 +1,7 @@
-"""The motion filter's votes, read off a curve: every setting of the two cluster shares and of the
-nearest scans that count as seeing a place occupied, with and without the low points that follow their
-neighbours, judged on the same evidence, against the truth, whichever frames become keyframes.
+"""The motion filter's votes, read off a curve: every setting of the two cluster shares, of the groups
+of flagged points a static cluster leaves alone and of the nearest scans that count as seeing a place
+occupied, with and without the low points that follow their neighbours, judged on the same evidence,
+against the truth, whichever frames become keyframes.
 
     python experiments/cluster_shares.py [--config configs/kitti08_2robots.yaml] [--phases 0,1,2,3]
 
@@ -10,13 +11,14 @@ phase: the keyframe selector started that many frames after the robot's first, s
 fall on other frames, as they do when a run's odometry measures its metres a little differently. The
 scans' free votes and their occupied votes by gap of every keyframe's tested points are kept
 (:class:`~dslam.mapping.dynamic.Evidence`), then judged again (:func:`~dslam.mapping.dynamic.judge`)
-under each setting of ``mapping.motion_filter.occupied_min_gap_frames``, ``cluster_dynamic_share`` and
-``cluster_static_share`` (followers over ``follow_above_m``), and, at the config's gap, without
-followers. A setting's figure on a robot is its worst over the phases: the most static points it
-removes and the fewest dynamic ones. Writes ``cluster_shares.md``: a table of those for each robot, the
-config's own setting marked, and each phase's figures for the chosen setting. The first robot's frames
-choose the setting (the most dynamic points removed with at most 1 % of the static ones, in every
-phase); the others' tell how well that choice holds on frames it was not read from.
+under each setting of ``mapping.motion_filter.occupied_min_gap_frames``, ``cluster_dynamic_share``,
+``cluster_static_share`` and ``cluster_keep_points`` (followers over ``follow_above_m``), and, at the
+config's gap and groups kept, without followers. A setting's figure on a robot is its worst over the
+phases: the most static points it removes and the fewest dynamic ones. Writes ``cluster_shares.md``: a
+table of those for each robot, the config's own setting marked, and each phase's figures for the chosen
+setting. The first robot's frames choose the setting (the most dynamic points removed with at most 1 %
+of the static ones, in every phase); the others' tell how well that choice holds on frames it was not
+read from.
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ from dslam.mapping.dynamic import Evidence, Geometry, judge  # noqa: E402
 OCCUPIED_GAPS = (2, 4, 6, 8, 10)  # frames; 2 is min_gap_frames: every scan tested counts as occupied
 DYNAMIC_SHARES = (0.4, 0.45, 0.5, 0.55, 0.6, 0.65)
 STATIC_SHARES = (None, 0.15, 0.2, 0.25, 0.3, 0.35)
+KEPT_GROUPS = (None, 20, 40, 80)  # points; a car's group of own flags that the static vote leaves alone
 STATIC_BUDGET = 0.01  # the goal: at most 1 % of the static points removed
 
 
@@ -91,12 +94,14 @@ def _followers(ev: Evidence, heights: np.ndarray, above_m: float | None) -> np.n
 
 
 def settings(base) -> list:
-    """Followers on at every occupied gap, and off at the config's; each with every pair of shares."""
+    """Followers on at every occupied gap and size of the groups kept, and off at the config's gap and
+    groups; each with every pair of shares."""
     follow = base.follow_above_m if base.follow_above_m is not None else 0.1
-    grid = [(follow, g) for g in OCCUPIED_GAPS] + [(None, base.occupied_min_gap_frames)]
-    return [base.model_copy(update=dict(follow_above_m=f, occupied_min_gap_frames=g, cluster_dynamic_share=d,
-                                        cluster_static_share=s))
-            for f, g in grid for d in DYNAMIC_SHARES for s in STATIC_SHARES]
+    grid = [(follow, k, g) for k in KEPT_GROUPS for g in OCCUPIED_GAPS] + [
+        (None, base.cluster_keep_points, base.occupied_min_gap_frames)]
+    return [base.model_copy(update=dict(follow_above_m=f, cluster_keep_points=k, occupied_min_gap_frames=g,
+                                        cluster_dynamic_share=d, cluster_static_share=s))
+            for f, k, g in grid for d in DYNAMIC_SHARES for s in STATIC_SHARES]
 
 
 def worst(phases: list[tuple[float, float]]) -> tuple[float, float]:
@@ -112,7 +117,12 @@ def chosen(rows: list, robot: int) -> int:
 
 
 def _key(p) -> tuple:
-    return p.follow_above_m, p.occupied_min_gap_frames, p.cluster_dynamic_share, p.cluster_static_share
+    return (p.follow_above_m, p.cluster_keep_points, p.occupied_min_gap_frames, p.cluster_dynamic_share,
+            p.cluster_static_share)
+
+
+def _none(v) -> str:
+    return "none" if v is None else f"{v:g}"
 
 
 def _pct(shares: tuple[float, float]) -> str:
@@ -134,30 +144,29 @@ def table(rows: list, names: list[str], base, command: str, phases: list[int]) -
              f"points of {names[0]} within 1 % of its static ones in every phase.\n"]
     for robot, name in enumerate(names):
         head = " | ".join(f"static {'none' if v is None else f'{v:g}'}" for v in statics)
-        lines += [f"## {name}\n", f"| followers over [m] | occupied gap | dynamic share | {head} |",
-                  "|---|---|---|" + "---|" * len(statics)]
+        lines += [f"## {name}\n", "| followers over [m] | groups kept [points] | occupied gap | dynamic "
+                  f"share | {head} |", "|---|---|---|---|" + "---|" * len(statics)]
         cells: dict[tuple, dict] = {}
         for i, (p, shares) in enumerate(rows):
             mark = ("*" if _key(p) == _key(base) else "") + ("^" if i == best else "")
-            cells.setdefault(_key(p)[:3], {})[p.cluster_static_share] = _pct(worst(shares[robot])) + mark
-        for (follow, gap, dynamic), line in cells.items():
+            cells.setdefault(_key(p)[:4], {})[p.cluster_static_share] = _pct(worst(shares[robot])) + mark
+        for (follow, kept, gap, dynamic), line in cells.items():
             values = " | ".join(line.get(v, "") for v in statics)
-            follow = "none" if follow is None else follow
-            lines.append(f"| {follow} | {gap} | {dynamic:g} | {values} |")
+            lines.append(f"| {_none(follow)} | {_none(kept)} | {gap} | {dynamic:g} | {values} |")
         lines.append("")
     config = [i for i, (p, _) in enumerate(rows) if _key(p) == _key(base)]
     picked = [("*^ chosen, the config's" if best in config else "^ chosen", best)] + [
         ("* config", i) for i in config if i != best]
     lines += ["## By phase\n", "Static / dynamic points removed [%] in each phase.\n",
-              "| setting | followers, gap, shares | robot | " + " | ".join(f"phase {k}" for k in phases)
-              + " |",
+              "| setting | followers, groups kept, gap, shares | robot | "
+              + " | ".join(f"phase {k}" for k in phases) + " |",
               "|---|---|---|" + "---|" * len(phases)]
     for what, i in picked:
         if i < 0:
             continue
         p, shares = rows[i]
-        follow, static = ("none" if v is None else v for v in (p.follow_above_m, p.cluster_static_share))
-        setting = f"{follow}, {p.occupied_min_gap_frames}, {p.cluster_dynamic_share:g} / {static}"
+        setting = (f"{_none(p.follow_above_m)}, {_none(p.cluster_keep_points)}, {p.occupied_min_gap_frames}, "
+                   f"{p.cluster_dynamic_share:g} / {_none(p.cluster_static_share)}")
         lines += [f"| {what} | {setting} | {name} | " + " | ".join(_pct(x) for x in shares[robot]) + " |"
                   for robot, name in enumerate(names)]
     return "\n".join(lines) + "\n"

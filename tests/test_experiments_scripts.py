@@ -158,7 +158,8 @@ def test_cluster_shares_judges_the_recorded_evidence_as_the_filter_does(tmp_path
     assert text.count("50.00 / 60.00^") == 1  # the held-out robot's table marks the same choice
     assert "99.00*" in text and text.count("*") == 5  # the legend's, one a table's, the by-phase rows'
     line = next(x for x in text.splitlines() if "0.90 / 90.00" in x)  # static 0.15 and 0.3, one line
-    assert line.startswith(f"| {p.follow_above_m} | {p.occupied_min_gap_frames} |")
+    kept = cluster_shares._none(p.cluster_keep_points)
+    assert line.startswith(f"| {p.follow_above_m} | {kept} | {p.occupied_min_gap_frames} |")
     assert "2.00 / 99.00*" in line
     # in two phases: the best on average (0.95 % static) is over the budget in one of them
     rows = [(p, [[(0.011, 0.99), (0.008, 0.99)], [(0, 0)] * 2]), (other, [[(0.009, 0.95), (0.01, 0.94)],
@@ -173,11 +174,12 @@ def test_cluster_shares_judges_the_recorded_evidence_as_the_filter_does(tmp_path
     assert text.count("| *^ chosen, the config's |") == 2 and "| * config |" not in text
     n = len(cluster_shares.DYNAMIC_SHARES) * len(cluster_shares.STATIC_SHARES)
     grid = cluster_shares.settings(p)
-    assert len(grid) == (len(cluster_shares.OCCUPIED_GAPS) + 1) * n
-    assert {q.occupied_min_gap_frames for q in grid if q.follow_above_m is not None} == set(
-        cluster_shares.OCCUPIED_GAPS)
-    without = {q.occupied_min_gap_frames for q in grid if q.follow_above_m is None}
-    assert without == {p.occupied_min_gap_frames}
+    assert len(grid) == (len(cluster_shares.KEPT_GROUPS) * len(cluster_shares.OCCUPIED_GAPS) + 1) * n
+    followed = {(q.cluster_keep_points, q.occupied_min_gap_frames) for q in grid
+                if q.follow_above_m is not None}
+    assert followed == {(k, g) for k in cluster_shares.KEPT_GROUPS for g in cluster_shares.OCCUPIED_GAPS}
+    without = {(q.cluster_keep_points, q.occupied_min_gap_frames) for q in grid if q.follow_above_m is None}
+    assert without == {(p.cluster_keep_points, p.occupied_min_gap_frames)}
 
 
 def test_cluster_shares_runs_each_robot_and_phase_and_gathers_them_in_order(tmp_path):
@@ -221,15 +223,16 @@ def test_the_shipped_motion_filter_setting_is_the_curves_pick():
     assert sum(line.count("*^") for line in lines) == 2 and sum(line.count("^") for line in lines) == 2
     by_phase = [line for line in text.splitlines() if "chosen" in line]
     assert len(by_phase) == 2 and all(line.startswith("| *^ chosen, the config's | ") for line in by_phase)
-    setting = f"{p.follow_above_m}, {p.occupied_min_gap_frames}, {p.cluster_dynamic_share:g} / "
+    kept = cluster_shares._none(p.cluster_keep_points)
+    setting = f"{p.follow_above_m}, {kept}, {p.occupied_min_gap_frames}, {p.cluster_dynamic_share:g} / "
     assert all(f"| {setting}{p.cluster_static_share} |" in line for line in by_phase)
-    rows = [line.strip("|").split("|") for line in lines]
+    rows = [[c.strip() for c in line.strip("|").split("|")] for line in lines]
     for row in (r for r in rows if "*^" in "".join(r)):
         cell = next(i for i, c in enumerate(row) if "*^" in c)
-        assert (float(row[0]), int(row[1]), float(row[2])) == (p.follow_above_m, p.occupied_min_gap_frames,
-                                                               p.cluster_dynamic_share)
-        assert cluster_shares.STATIC_SHARES[cell - 3] == p.cluster_static_share
-    assert {int(r[1]) for r in rows if r[0].strip() == "none"} == {p.occupied_min_gap_frames}
+        assert (float(row[0]), row[1], int(row[2]), float(row[3])) == (
+            p.follow_above_m, kept, p.occupied_min_gap_frames, p.cluster_dynamic_share)
+        assert cluster_shares.STATIC_SHARES[cell - 4] == p.cluster_static_share
+    assert {(r[1], int(r[2])) for r in rows if r[0] == "none"} == {(kept, p.occupied_min_gap_frames)}
 
 
 def test_an_operating_point_is_read_off_the_curve_at_its_threshold():

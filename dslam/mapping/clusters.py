@@ -42,13 +42,16 @@ def voxel_clusters(points: np.ndarray, cell_m: float) -> tuple[np.ndarray, int]:
 
 def vote_by_cluster(points: np.ndarray, flags: np.ndarray, free: np.ndarray, occupied: np.ndarray,
                     cell_m: float, dynamic_share: float, static_share: float | None,
-                    clusters: tuple[np.ndarray, int] | None = None) -> np.ndarray:
+                    clusters: tuple[np.ndarray, int] | None = None,
+                    keep_points: int | None = None) -> np.ndarray:
     """``flags`` (N,) bool decided again by each cluster's evidence as a whole (:func:`voxel_clusters`):
     of all the votes its points got (``free`` and ``occupied`` (N,) counts of the scans that saw each
     point's place free or occupied), a cluster with a share of free votes above ``dynamic_share`` is
     dynamic whole, its points without evidence of their own included; one below ``static_share`` (None:
-    none) is static whole, its points' own flags cleared; the others keep their points' flags.
-    ``clusters``: :func:`voxel_clusters` of ``points`` at ``cell_m``, if already known."""
+    none) is static whole, its points' own flags cleared, but for those flagged points that touch one
+    another in groups of at least ``keep_points`` (None: none kept), such as a car driving past a parked
+    one, whose cluster it joins; the others keep their points' flags. ``clusters``:
+    :func:`voxel_clusters` of ``points`` at ``cell_m``, if already known."""
     flags = np.asarray(flags, bool)
     cluster, n = voxel_clusters(points, cell_m) if clusters is None else clusters
     if n == 0:
@@ -59,8 +62,19 @@ def vote_by_cluster(points: np.ndarray, flags: np.ndarray, free: np.ndarray, occ
     share = np.divide(f, votes, out=np.zeros(n), where=votes > 0)
     out = flags | ((votes > 0) & (share > dynamic_share))[cluster]
     if static_share is not None:
-        out &= ~((votes > 0) & (share < static_share))[cluster]
+        static = ((votes > 0) & (share < static_share))[cluster]
+        if keep_points is not None:
+            static[_flagged_groups(points, flags & static, cell_m, keep_points)] = False
+        out &= ~static
     return out
+
+
+def _flagged_groups(points: np.ndarray, flagged: np.ndarray, cell_m: float, min_points: int) -> np.ndarray:
+    """Indices of the ``flagged`` (N,) bool points that form clusters of at least ``min_points`` among
+    themselves (:func:`voxel_clusters` of the flagged points alone)."""
+    idx = np.flatnonzero(flagged)
+    group, n = voxel_clusters(points[idx], cell_m)
+    return idx[(np.bincount(group, minlength=n) >= min_points)[group]] if n else idx[:0]
 
 
 class Neighbourhood:

@@ -26,7 +26,10 @@ it, a side seen at grazing incidence) and wrongly takes some leaves of a crown, 
 split into clusters of touching ``cluster_m`` voxels (:mod:`dslam.mapping.clusters`, objects standing
 clear of the untested ground) and each cluster is judged by all the votes its points got: a cluster
 whose free votes are more than ``cluster_dynamic_share`` of them is dynamic whole, one with less than
-``cluster_static_share`` static whole, the others keep their points' own flags. The untested points just
+``cluster_static_share`` static whole, the others keep their points' own flags. A car driving past a
+parked one, a hedge or a wall joins that object's cluster, whose votes are mostly occupied: with
+``cluster_keep_points`` the static vote leaves alone the flagged points that touch one another in groups
+of at least that many, which a car's are and a crown's few flagged leaves are not. The untested points just
 under the guard (over ``follow_above_m``) go with most of the tested points within ``follow_radius_m``:
 the low edge of a car, not the road under it. The shares and the occupied gap were read off a curve of
 every setting on simulated KITTI-08 with ground-truth poses, each keyframe phase
@@ -80,11 +83,15 @@ class MotionFilterParams(BaseModel):
                                          "next even one)")
     cluster_m: float | None = Field(0.5, gt=0, description="voxels of the clusters (objects) a keyframe's "
                                     "tested points are split into (None: no clusters)")
-    cluster_dynamic_share: float = Field(0.55, ge=0, lt=1, description="a cluster whose free votes are more "
+    cluster_dynamic_share: float = Field(0.5, ge=0, lt=1, description="a cluster whose free votes are more "
                                          "than this share of all its votes is dynamic as a whole")
-    cluster_static_share: float | None = Field(0.2, ge=0, lt=1, description="a cluster whose free votes are "
+    cluster_static_share: float | None = Field(0.3, ge=0, lt=1, description="a cluster whose free votes are "
                                                "less than this share of its votes is static as a whole "
                                                "(None: its points keep their own flags)")
+    cluster_keep_points: int | None = Field(40, ge=1, description="in a static-whole cluster, points "
+                                            "flagged on their own votes that touch one another in groups of "
+                                            "at least this many keep their flags: a car driving past a "
+                                            "parked one (None: none kept)")
     min_height_m: float = Field(0.2, ge=0, description="points at most this over the local ground are not "
                                 "tested (the ground guard)")
     follow_above_m: float | None = Field(0.1, ge=0, description="untested points higher than this over the "
@@ -278,7 +285,8 @@ def judge(cloud: np.ndarray, ev: Evidence, p: MotionFilterParams,
     flags = (ev.free >= p.min_votes) & (ev.free > p.occupied_weight * occupied)
     if p.cluster_m is not None:
         flags = vote_by_cluster(cloud[ev.tested], flags, ev.free, occupied, p.cluster_m,
-                                p.cluster_dynamic_share, p.cluster_static_share, g.clusters)
+                                p.cluster_dynamic_share, p.cluster_static_share, g.clusters,
+                                p.cluster_keep_points)
     dynamic = np.zeros(len(cloud), bool)
     dynamic[ev.tested] = flags
     dynamic[ev.followers] = g.around.follow(flags)
