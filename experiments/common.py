@@ -46,6 +46,8 @@ RUNS = ROOT / "results" / "experiments"
 # occupied gap, mapping.motion_filter.occupied_min_gap_frames: its cluster shares changed with it.)
 # 15: every keyframe tested at the same gaps, counted from its own frame (the motion filter keeps every
 #     scan): a run at 3e7e55d carries today's occupied gap and shares with the old gaps (issue 15).
+# (The groups a static cluster keeps, mapping.motion_filter.cluster_keep_points, added at 40, need none
+# either: every run of this epoch before it carries other cluster shares, so none matches today's.)
 CACHE_EPOCH = 15
 # Sections nothing reads while they are switched off: the robot builds a null component for each and the
 # evaluation skips it (dslam.robot.robot, dslam.eval.evaluate). A run with one of them off matches a

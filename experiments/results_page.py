@@ -246,7 +246,13 @@ setting by its worst of four keyframe phases (the selector started 0-3 frames la
 up to 1.3 points of dynamic with them) and picks gap 6 with shares 0.55 / 0.2: on r0's frames at worst
 0.99 / 94.36 %, on r1's 0.92 / 95.96 %; here 0.74 % and 97.1 %, on frames 100-400 1.28 % and 93.3 %.
 On the demo's map (4b4fba6) 94.9 / 96.5 % of the dynamic points and 1.02 / 1.00 % of the static ones:
-r1 meets both goals, r0 misses both, by 0.13 and 0.015 points.
+r1 meets both goals, r0 misses both, by 0.13 and 0.015 points. Since da269b4 a static-whole cluster
+leaves alone groups of at least 40 points flagged on their own votes (a car driving past a parked one
+joined its cluster and was cleared with it), and the curve, sweeping that too, picks gap 6 with shares
+0.5 / 0.3: on r0's frames at worst 0.99 / 95.68 % over the phases, on r1's 0.94 / 96.59 %; here 0.70 %
+and 97.4 %, on frames 100-400 1.34 % and 94.5 %. On the
+demo's map (da269b4) 95.4 / 97.2 % of the dynamic points and 1.03 / 1.01 % of the static ones: both
+robots meet the dynamic goal and miss the static one, by 0.03 and 0.01 points.
 
 [Repeatability](#repeatabilitymd) is on `kitti`: 12 robot runs at d4476e0 (the two laser blocks, issue
 16's back end), mean joint ATE 0.497 m, variance 0.038, 95 % CI [0.373, 0.621], beside the paper's 0.550

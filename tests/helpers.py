@@ -249,3 +249,19 @@ def tiny_gt_folder(folder: Path, sequences=("08",), frames: int = 40) -> Path:
         kf.write_times(folder / f"{seq}_times.txt", times[:frames])
     (folder / "08_calib.txt").write_text("Tr: 1 0 0 0 0 1 0 0 0 0 1 0\n")
     return folder
+
+
+def car_past_a_parked_one():
+    """(points, own flags, free votes, occupied votes): a car (60 points, flagged, seen free) touching a
+    parked one (400, seen occupied), and a crown (400 leaves seen occupied) with 18 flagged leaves on a
+    1 m lattice at 0.5 m voxels' centres, so that they touch one another at 1 m voxels but not at 0.5 m."""
+    rng = np.random.default_rng(3)
+    parked = rng.uniform(-0.5, 0.5, (400, 3)) + (0, 0, 0.8)
+    car = rng.uniform(-0.5, 0.5, (60, 3)) + (0.9, 0, 0.8)
+    crown = np.random.default_rng(4).uniform((19.5, -0.5, 4.5), (22.5, 2.5, 6.5), (400, 3))
+    lattice = np.array([(20.25 + a, 0.25 + b, 5.25 + c)
+                        for a in range(3) for b in range(3) for c in range(2)])
+    pts = np.vstack([parked, car, crown, lattice])
+    flags = np.r_[np.zeros(400, bool), np.ones(60, bool), np.zeros(400, bool), np.ones(18, bool)]
+    free = np.where(flags, 3, 0).astype(np.int32)
+    return pts, flags, free, np.where(flags, 0, 3).astype(np.int32)

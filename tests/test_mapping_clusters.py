@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from dslam.mapping.clusters import Neighbourhood, vote_by_cluster, voxel_clusters
+from tests import helpers
 
 
 def _box(centre, side=1.0, n=200, seed=0):
@@ -82,16 +83,15 @@ def test_the_shares_and_the_majority_are_strict():
 def test_a_static_cluster_leaves_a_big_enough_group_of_flagged_points_alone():
     """A car driving past a parked one joins its cluster, whose votes are mostly occupied: the static
     vote clears the car's own flags, unless its flagged points, touching one another, are at least
-    keep_points; scattered flagged leaves of a crown are cleared whatever keep_points."""
-    parked, car = _box((0, 0, 0.8), n=400), _box((0.9, 0, 0.8), n=60, seed=3)  # touching boxes
-    leaves = np.random.default_rng(4).uniform(-1, 1, (400, 3)) + (20.0, 0, 5.0)  # a dense crown
-    pts = np.vstack([parked, car, leaves])
-    flags = np.r_[np.zeros(400, bool), np.ones(60, bool), np.arange(400) % 40 == 0]  # 10 scattered leaves
-    free = np.r_[np.zeros(400), np.full(60, 3), np.where(flags[460:], 3, 0)].astype(np.int32)
-    occupied = np.r_[np.full(400, 3), np.zeros(60), np.full(400, 3)].astype(np.int32)
+    keep_points (60 are kept at 60, not at 61); flagged leaves a metre apart are cleared at 0.5 m voxels,
+    where they do not touch, and kept at 1 m, where they do."""
+    pts, flags, free, occupied = helpers.car_past_a_parked_one()
     assert voxel_clusters(pts[:460], 0.5)[1] == 1  # the car and the parked car, one cluster
     assert not vote_by_cluster(pts, flags, free, occupied, 0.5, 0.5, 0.2).any()  # all cleared
-    kept = vote_by_cluster(pts, flags, free, occupied, 0.5, 0.5, 0.2, keep_points=40)
-    assert kept[400:460].all() and not kept[:400].any() and not kept[460:].any()
+    for keep in (10, 60):
+        kept = vote_by_cluster(pts, flags, free, occupied, 0.5, 0.5, 0.2, keep_points=keep)
+        assert kept[400:460].all() and not kept[:400].any() and not kept[460:].any()
     assert not vote_by_cluster(pts, flags, free, occupied, 0.5, 0.5, 0.2, keep_points=61).any()
+    coarse = vote_by_cluster(pts, flags, free, occupied, 1.0, 0.5, 0.2, keep_points=10)
+    assert coarse[400:460].all() and coarse[-18:].all() and not coarse[:400].any()
     assert np.array_equal(vote_by_cluster(pts, flags, free, occupied, 0.5, 0.5, None, keep_points=40), flags)

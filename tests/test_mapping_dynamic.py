@@ -111,6 +111,21 @@ def test_a_keyframe_is_judged_by_its_clusters_votes_and_its_followers_by_the_jud
         judge(cloud, ev, MotionFilterParams(cluster_m=1.0), g)
 
 
+def test_the_filter_keeps_a_car_that_joined_a_parked_ones_cluster():
+    """judge passes cluster_keep_points on: the car of a car-past-a-parked-one scene stays flagged under
+    the defaults (groups of 40), and nothing is flagged without kept groups."""
+    from dslam.mapping.dynamic import Evidence, judge
+    from tests.helpers import car_past_a_parked_one
+
+    pts, _, free, occupied = car_past_a_parked_one()
+    n = len(pts)
+    ev = Evidence(np.arange(n), free, occupied[:, None].astype(np.uint8), np.array([10]),
+                  np.zeros(0, np.int64))
+    dyn = judge(pts, ev, MotionFilterParams())
+    assert dyn[400:460].all() and not dyn[:400].any() and not dyn[460:].any()
+    assert not judge(pts, ev, MotionFilterParams(cluster_keep_points=None)).any()
+
+
 def test_only_the_farther_scans_count_as_seeing_a_place_occupied():
     """A car pacing the robot is seen occupied by the scans 2 and 4 frames away (it has hardly moved) and
     free by the farther ones. With occupied_min_gap_frames 6 its side (free 2, occupied 2 near) is flagged

@@ -28,12 +28,12 @@ clear of the untested ground) and each cluster is judged by all the votes its po
 whose free votes are more than ``cluster_dynamic_share`` of them is dynamic whole, one with less than
 ``cluster_static_share`` static whole, the others keep their points' own flags. A car driving past a
 parked one, a hedge or a wall joins that object's cluster, whose votes are mostly occupied: with
-``cluster_keep_points`` the static vote leaves alone the flagged points that touch one another in groups
-of at least that many, which a car's are and a crown's few flagged leaves are not. The untested points just
-under the guard (over ``follow_above_m``) go with most of the tested points within ``follow_radius_m``:
-the low edge of a car, not the road under it. The shares and the occupied gap were read off a curve of
-every setting on simulated KITTI-08 with ground-truth poses, each keyframe phase
-(``experiments/cluster_shares.py``); the figures are in docs/map.md.
+``cluster_keep_points`` the static vote leaves alone the flagged points that touch one another in
+groups of at least that many, which a car's are and a crown's few flagged leaves are not. The untested
+points just under the guard (over ``follow_above_m``) go with most of the tested points within
+``follow_radius_m``: the low edge of a car, not the road under it. The shares, the groups kept and the
+occupied gap were read off a curve of every setting on simulated KITTI-08 with ground-truth poses, each
+keyframe phase (``experiments/cluster_shares.py``); the figures are in docs/map.md.
 
 Scans within ``window_frames`` before and after the keyframe are used, one every ``stride_frames``
 counted from the keyframe's own frame, so that every keyframe sees the same gaps (2, 4, ..., 20). Every
@@ -89,9 +89,9 @@ class MotionFilterParams(BaseModel):
                                                "less than this share of its votes is static as a whole "
                                                "(None: its points keep their own flags)")
     cluster_keep_points: int | None = Field(40, ge=1, description="in a static-whole cluster, points "
-                                            "flagged on their own votes that touch one another in groups of "
-                                            "at least this many keep their flags: a car driving past a "
-                                            "parked one (None: none kept)")
+                                            "flagged on their own votes that touch one another (clustered "
+                                            "alone at cluster_m voxels) in groups of at least this many keep "
+                                            "their flags: a car driving past a parked one (None: none kept)")
     min_height_m: float = Field(0.2, ge=0, description="points at most this over the local ground are not "
                                 "tested (the ground guard)")
     follow_above_m: float | None = Field(0.1, ge=0, description="untested points higher than this over the "
