@@ -26,6 +26,7 @@ from __future__ import annotations
 import sys
 from dataclasses import replace
 from pathlib import Path
+from types import SimpleNamespace
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -143,7 +144,7 @@ def table(rows: list, names: list[str], base, command: str, phases: list[int]) -
              "the keyframe count as seeing a place occupied. * the config's setting; ^ the most dynamic "
              f"points of {names[0]} within 1 % of its static ones in every phase.\n"]
     for robot, name in enumerate(names):
-        head = " | ".join(f"static {'none' if v is None else f'{v:g}'}" for v in statics)
+        head = " | ".join(f"static {_none(v)}" for v in statics)
         lines += [f"## {name}\n", "| followers over [m] | groups kept [points] | occupied gap | dynamic "
                   f"share | {head} |", "|---|---|---|---|" + "---|" * len(statics)]
         cells: dict[tuple, dict] = {}
@@ -175,8 +176,7 @@ def table(rows: list, names: list[str], base, command: str, phases: list[int]) -
 def _curve(job) -> list[tuple[float, float]]:
     """(static, dynamic) removed under each of :func:`settings` on one robot's frames at one phase."""
     config, overrides, robot, phase = job
-    a = simulator_parser(__doc__, str(config)).parse_args(sum((["--set", o] for o in overrides), []))
-    cfg, ds = simulated(a, "cluster_shares.py")
+    cfg, ds = simulated(SimpleNamespace(config=config, overrides=overrides), "cluster_shares.py")
     r = cfg.robots[robot]
     keyframes = record(ds, cfg, r.start, min(r.stop or len(ds), len(ds)), phase)
     if not keyframes:

@@ -253,6 +253,7 @@ class Geometry:
     (:meth:`of`), it judges the keyframe under every setting with the same cluster size, radius and
     followers (:func:`judge` checks)."""
 
+    tested: np.ndarray  # (T, 3) the tested points, in the keyframe's frame [m]
     clusters: tuple[np.ndarray, int] | None
     around: Neighbourhood
     cluster_m: float | None
@@ -262,7 +263,7 @@ class Geometry:
     @classmethod
     def of(cls, cloud: np.ndarray, ev: Evidence, p: MotionFilterParams) -> Geometry:
         tested = cloud[ev.tested]
-        return cls(None if p.cluster_m is None else voxel_clusters(tested, p.cluster_m),
+        return cls(tested, None if p.cluster_m is None else voxel_clusters(tested, p.cluster_m),
                    Neighbourhood(cloud[ev.followers], tested, p.follow_radius_m), p.cluster_m,
                    p.follow_radius_m, ev.followers)
 
@@ -278,13 +279,13 @@ def judge(cloud: np.ndarray, ev: Evidence, p: MotionFilterParams,
     a tested point by its own votes, then by its cluster's (:func:`vote_by_cluster`); a follower with the
     tested points around it (:class:`Neighbourhood`); the rest never. ``geometry``: the keyframe's
     :class:`Geometry` under ``p``, if already found."""
-    g = Geometry.of(cloud, ev, p) if geometry is None else geometry
-    if not g.fits(ev, p):
+    if geometry is not None and not geometry.fits(ev, p):
         raise ValueError("the geometry was found for another cluster size, radius or followers")
+    g = Geometry.of(cloud, ev, p) if geometry is None else geometry
     occupied = ev.occupied(p.occupied_min_gap_frames)
     flags = (ev.free >= p.min_votes) & (ev.free > p.occupied_weight * occupied)
     if p.cluster_m is not None:
-        flags = vote_by_cluster(cloud[ev.tested], flags, ev.free, occupied, p.cluster_m,
+        flags = vote_by_cluster(g.tested, flags, ev.free, occupied, p.cluster_m,
                                 p.cluster_dynamic_share, p.cluster_static_share, g.clusters,
                                 p.cluster_keep_points)
     dynamic = np.zeros(len(cloud), bool)
