@@ -48,7 +48,9 @@ RUNS = ROOT / "results" / "experiments"
 #     scan): a run at 3e7e55d carries today's occupied gap and shares with the old gaps (issue 15).
 # (The groups a static cluster keeps, mapping.motion_filter.cluster_keep_points, added at 40, need none
 # either: every run of this epoch before it carries other cluster shares, so none matches today's.)
-CACHE_EPOCH = 15
+# 16: eq. 5 counts a peer's empty cell only where the peer's rays went on past it
+#     (mapping.free_seen_through, issue 15).
+CACHE_EPOCH = 16
 # Sections nothing reads while they are switched off: the robot builds a null component for each and the
 # evaluation skips it (dslam.robot.robot, dslam.eval.evaluate). A run with one of them off matches a
 # config that holds other settings there, if it is off there too (tests/test_pipeline.py checks that a

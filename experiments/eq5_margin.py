@@ -1,14 +1,18 @@
 """What the multi-robot rule (eq. 5) removes from a finished run's map, and what it would remove with a
-wider margin around the observing robot's obstacles, replayed from the run's own grids and final poses.
+wider margin around the observing robot's obstacles, or with a peer's empty cells counted only where
+its rays went on past them (``mapping.free_seen_through``), replayed from the run's own grids and final
+poses.
 
     python experiments/eq5_margin.py --run results [--margins 3 4]
 
 For every robot: its points removed by label (static, dynamic, changed), frame to frame and with eq. 5,
-at the run's margin (``mapping.free_margin_cells``; 1 in runs from before the key) and at each wider one;
+at the run's margin (``mapping.free_margin_cells``; 1 in runs from before the key) and at each wider one,
+and, for a run without it, seen through at the run's margin;
 and the static points that eq. 5 alone removed at the run's margin, by the surface they lie nearest and
 their height over the true terrain (simulated runs). A wider margin only takes free cells away, so the
 points it clears are those of the run that still lie in a free cell of another robot: the replay needs no
-heights over the ground. Writes ``eq5_margin.md``.
+heights over the ground; the same holds of seeing through, which only takes free cells away too. Writes
+``eq5_margin.md``.
 """
 
 from __future__ import annotations
@@ -44,11 +48,18 @@ def run_margin(mapping: dict) -> int:
     return int(mapping.get("free_margin_cells", 1))
 
 
-def with_margin(r, margin: int, cell_m: float = MapConfig().height_cell_m) -> dict:
+def run_seen_through(mapping: dict) -> bool:
+    """Whether the run counted a peer's empty cells only where seen through (False before the key)."""
+    return bool(mapping.get("free_seen_through", False))
+
+
+def with_margin(r, margin: int, cell_m: float = MapConfig().height_cell_m,
+                seen_through: bool = False) -> dict:
     """Robot result ``r``'s anchors with eq. 5's flags as a height map of ``margin`` cells (of ``cell_m``,
-    the run's) gives them (only flags the run set can stay), and :func:`dynamic_removal` of that map.
-    A peer's grids are placed by its anchors in the point map, there with ``points.peer_columns``."""
-    hm = GlobalHeightMap(cell_m, wall_margin_cells=margin)
+    the run's) gives them, its peers' empty cells ``seen_through`` or not (only flags the run set can
+    stay), and :func:`dynamic_removal` of that map. A peer's grids are placed by its anchors in the point
+    map, there with ``points.peer_columns``."""
+    hm = GlobalHeightMap(cell_m, wall_margin_cells=margin, seen_through=seen_through)
     grids = {(r.name, k): g for k, g in r.loops.own_grids.items()}
     grids.update({(p, k): g for p, gs in r.loops.peer_grids.items() for k, g in gs.items()})
     for key, a in r.map.anchors.items():
@@ -103,16 +114,19 @@ def _shares(removed: dict) -> str:
     return " | ".join(_pct(removed[f"{c.name.lower()}_removed"]) for c in LABELS)
 
 
-def table(rows: dict, wrong: dict, base: int, command: str) -> str:
+def table(rows: dict, wrong: dict, base: int, command: str, through: bool = False) -> str:
+    """``rows[robot][(margin, seen through)]``: :func:`with_margin`'s figures."""
     lines = [f"# Eq. 5's margin around the observer's obstacles\n\n`{command}`\n",
-             f"The run's own margin is {base} cells; wider ones are replayed from its grids and poses.\n",
-             "| robot | margin [cells] | rule | " + " | ".join(c.name.lower() for c in LABELS) + " |",
-             "|---|---|---|" + "---|" * len(LABELS)]
+             f"The run's own margin is {base} cells, and it counted its peers' empty cells "
+             f"{'only where seen through' if through else 'whether seen through or not'}; the other rows are "
+             "replayed from its grids and poses.\n",
+             "| robot | margin [cells] | seen through | rule | " + " | ".join(c.name.lower() for c in LABELS)
+             + " |", "|---|---|---|---|" + "---|" * len(LABELS)]
     for name, by_margin in rows.items():
         first = next(iter(by_margin.values()))
-        lines.append(f"| {name} | | frame to frame | {_shares(first['frame_to_frame'])} |")
-        lines += [f"| {name} | {m} | with eq. 5 | {_shares(d['with_multi_robot'])} |"
-                  for m, d in by_margin.items()]
+        lines.append(f"| {name} | | | frame to frame | {_shares(first['frame_to_frame'])} |")
+        lines += [f"| {name} | {m} | {'yes' if t else 'no'} | with eq. 5 | {_shares(d['with_multi_robot'])} |"
+                  for (m, t), d in by_margin.items()]
     for name, w in wrong.items():
         lines += [f"\nStatic points of {name} that eq. 5 alone removed (margin {base}): {w['points']}\n",
                   "| surface | points |", "|---|---|"]
@@ -131,7 +145,7 @@ def main(argv=None) -> None:
     ap.add_argument("--out", type=Path, default=RESULTS)
     a = ap.parse_args(argv)
     run, mapping = read_run(a.run), run_mapping(a.run)
-    base = run_margin(mapping)
+    base, through = run_margin(mapping), run_seen_through(mapping)
     if any(m < base for m in a.margins):
         raise SystemExit(f"--margins: the run used {base} cells; only wider margins can be replayed")
     robots = [r for r in run.robots.values() if r.map is not None and r.loops is not None]
@@ -141,12 +155,13 @@ def main(argv=None) -> None:
         raise SystemExit(f"{a.run}: ran with mapping.points.peer_columns false: its peers' grids have no "
                          "anchors to be placed by")
     cell_m = float(mapping.get("height_cell_m", MapConfig().height_cell_m))
-    rows = {r.name: {m: with_margin(r, m, cell_m) for m in [base, *a.margins]} for r in robots}
+    replays = [(m, through) for m in [base, *a.margins]] + ([] if through else [(base, True)])
+    rows = {r.name: {(m, t): with_margin(r, m, cell_m, t) for m, t in replays} for r in robots}
     wrong = {}
     world = _world(a.run)
     if world is not None:
         wrong = {r.name: wrongly_cleared(r, run.truth[r.name], world) for r in robots if r.name in run.truth}
-    publish(a.out, "eq5_margin", table(rows, wrong, base, command_line()))
+    publish(a.out, "eq5_margin", table(rows, wrong, base, command_line(), through))
 
 
 def _world(folder: Path):

@@ -20,7 +20,7 @@ from dslam.results.store import read_run  # noqa: E402
 from tests.test_cli import _tiny_config  # noqa: E402
 
 
-def _robot():
+def _robot(unknown_columns=()):
     """r0's one keyframe: a point 2 cells from r1's wall (column 5) and one 4 cells away, both static and
     both cleared by eq. 5 at a margin of one cell, as a run would have flagged them; and a third, 6 cells
     away, that the run kept (say it lay under the clearing's height band)."""
@@ -28,6 +28,8 @@ def _robot():
     h[:, 5] = 3.0
     free = np.ones((20, 20), bool)
     free[:, 5] = False
+    for c in unknown_columns:  # cells the peer never saw
+        h[:, c], free[:, c] = np.nan, False
     peer = HeightGrid(h, free, 1.0)
     columns = np.array([7, 9, 11])
     a = Anchor.of_points(np.c_[columns - 10 + 0.5, np.full(3, 0.5), [1.0, 1.0, 0.1]],
@@ -47,6 +49,17 @@ def test_a_wider_margin_keeps_the_flags_only_of_points_still_in_a_peers_free_cel
     assert r.map.anchors[("r0", 0)].reasons[CROSS_ROBOT].tolist() == [True, True, False]  # run's untouched
 
 
+def test_seen_through_keeps_the_flag_of_a_point_whose_peer_cell_its_rays_did_not_pass():
+    """r1 never saw column 6, the next cell outward of the point at column 7 (the grid's origin is at its
+    centre, to the point's right): seen through, that point keeps its place; the one at column 9, whose
+    next cell outward r1 saw, is still cleared."""
+    r = _robot(unknown_columns=(6,))
+    by = {t: eq5_margin.with_margin(r, 1, seen_through=t)["with_multi_robot"]["static_removed"]
+          for t in (False, True)}
+    assert by == pytest.approx({False: 2 / 3, True: 1 / 3})
+    assert not eq5_margin.run_seen_through({}) and eq5_margin.run_seen_through({"free_seen_through": True})
+
+
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("eq5")
@@ -64,9 +77,10 @@ def test_the_runs_own_margin_gives_the_runs_own_figures(tiny_run, tmp_path):
     summary = json.loads((tiny_run / "summary.json").read_text())["map"]
     assert eq5_margin.run_margin(eq5_margin.run_mapping(tiny_run)) == 1
     for r in run.robots.values():
-        assert eq5_margin.with_margin(r, 1) == summary[r.name]["dynamic"]
+        assert eq5_margin.with_margin(r, 1, seen_through=True) == summary[r.name]["dynamic"]
     eq5_margin.main(["--run", str(tiny_run), "--margins", "2", "--out", str(tmp_path)])
     text = (tmp_path / "eq5_margin.md").read_text()
-    assert "| r0 | 2 | with eq. 5 |" in text and "that eq. 5 alone removed (margin 1)" in text
+    assert eq5_margin.run_seen_through(eq5_margin.run_mapping(tiny_run))  # the default
+    assert "| r0 | 2 | yes | with eq. 5 |" in text and "that eq. 5 alone removed (margin 1)" in text
     with pytest.raises(SystemExit, match="only wider margins"):
         eq5_margin.main(["--run", str(tiny_run), "--margins", "0", "--out", str(tmp_path)])

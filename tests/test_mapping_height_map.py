@@ -65,3 +65,30 @@ def test_a_wider_margin_keeps_a_peers_free_cells_farther_from_its_obstacles():
         cleared[margin] = cleared_by_others(hm.raster(), "r0", pts, np.ones(2, bool)).tolist()
     assert cleared == {1: [True, True], 2: [False, True]}
     assert RobotMap("r0", MapConfig()).heights.margin == MapConfig().free_margin_cells == 2
+
+
+def test_a_peers_empty_cell_counts_only_where_its_rays_went_on_past_it():
+    """r1 saw the ground up to a glass front along column 14 that returned nothing, and nothing behind it
+    (unknown), while at rows 0-4 a gap let its rays on to a wall at column 18. r0 saw a wall standing in
+    column 13 (its glass front, a metre off in r0's frame). Seen through, only the cells whose next cell
+    outward r1 knows count: the wall at row 10 stays, the one in the gap and the near cells are cleared."""
+    from dslam.mapping.height_map import known_beyond
+    from dslam.mapping.robot_map import MapConfig, RobotMap
+
+    free = [(r, c) for r in range(20) for c in range(10, 14)]
+    free += [(r, c) for r in range(5) for c in range(14, 18)]
+    g = _grid({(r, 18): 3.0 for r in range(5)}, free)
+    beyond = known_beyond(g)
+    assert not beyond[10, 13] and beyond[10, 12] and beyond[2, 13] and beyond[2, 17]
+    assert beyond[10, 10]  # the cell at the origin's corner looks outward along its diagonal
+    pts = np.array([[13 - 10 + 0.5, 10 - 10 + 0.5, 1.0],  # at the glass front, row 10
+                    [13 - 10 + 0.5, 2 - 10 + 0.5, 1.0],  # the same column in the gap
+                    [11 - 10 + 0.5, 10 - 10 + 0.5, 1.0]])  # nearer the observer
+    cleared = {}
+    for through in (False, True):
+        hm = GlobalHeightMap(wall_margin_cells=0, seen_through=through)
+        hm.add(("r1", 0), g, np.eye(4))
+        cleared[through] = cleared_by_others(hm.raster(), "r0", pts, np.ones(3, bool)).tolist()
+    assert cleared == {False: [True, True, True], True: [False, True, True]}
+    assert RobotMap("r0", MapConfig()).heights.seen_through and MapConfig().free_seen_through
+    assert not RobotMap("r0", MapConfig(free_seen_through=False)).heights.seen_through

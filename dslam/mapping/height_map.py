@@ -14,7 +14,10 @@ the receiver can tell the two apart, since crossed-only cells carry no height. C
 ``wall_margin_cells`` steps (4-neighbour) of an obstacle in the observing robot's own grid never count
 either (a wall's cell half seen; the robot map sets ``mapping.free_margin_cells``), points near the ground
 are never cleared, nor points higher than ``clear_below_m`` (an empty road seen from a car says little
-about the tree crown over it).
+about the tree crown over it). With ``seen_through`` (``mapping.free_seen_through``) an empty cell counts
+only where the observer's grid also knows the next cell outward from its keyframe's origin: its rays went
+on past the cell. Where they did not, they may have ended on something that returned nothing (a glass
+front, a dark wall at grazing incidence) standing in the cell behind the ground they did return from.
 """
 
 from __future__ import annotations
@@ -61,8 +64,10 @@ class _GridAnchor:
 
 
 class GlobalHeightMap:
-    def __init__(self, cell_m: float = 1.0, obstacle_m: float = 0.3, wall_margin_cells: int = 1):
+    def __init__(self, cell_m: float = 1.0, obstacle_m: float = 0.3, wall_margin_cells: int = 1,
+                 seen_through: bool = False):
         self.cell_m, self.obstacle_m, self.margin = cell_m, obstacle_m, wall_margin_cells
+        self.seen_through = seen_through
         self.anchors: dict[AnchorKey, _GridAnchor] = {}
 
     def add(self, key: AnchorKey, grid: HeightGrid, T_shared_kf: np.ndarray | None = None) -> None:
@@ -70,6 +75,8 @@ class GlobalHeightMap:
         occupied = known & (grid.heights >= self.obstacle_m)
         near_wall = binary_dilation(occupied, iterations=self.margin) if self.margin else occupied
         usable = grid.free & known & ~near_wall  # observed empty, not merely crossed by a ray
+        if self.seen_through:
+            usable &= known_beyond(grid)
         keep = known | usable
         xy = grid.centres()[keep]
         self.anchors[key] = _GridAnchor(xy, np.where(known, grid.heights, np.nan)[keep], usable[keep],
@@ -106,6 +113,19 @@ class GlobalHeightMap:
             free[row[a.free], col[a.free]] = True
         out.heights[~np.isfinite(out.heights)] = np.nan
         return out
+
+
+def known_beyond(grid: HeightGrid) -> np.ndarray:
+    """(ny, nx) bool: cells whose next cell outward (one cell length further from the grid's origin, the
+    keyframe's LiDAR, along the line through the cell's centre) is inside the grid and known. The cell at
+    the origin has no outward direction and counts as seen through."""
+    centres = grid.centres()
+    r = np.linalg.norm(centres, axis=-1, keepdims=True)
+    beyond = centres + centres / np.maximum(r, 1e-9) * grid.cell_m
+    ix, iy, inside = grid.cell_of(beyond.reshape(-1, 2))
+    out = np.zeros(len(ix), bool)
+    out[inside] = np.isfinite(grid.heights[iy[inside], ix[inside]])
+    return out.reshape(grid.shape) | (r[..., 0] < 1e-9)
 
 
 def cleared_by_others(raster: HeightRaster, robot: str, points_shared: np.ndarray,

@@ -44,6 +44,8 @@ class MapConfig(BaseModel):
     # only as well as the two robots' poses are known relative to each other (a metre or so on the demo,
     # docs/map.md).
     free_margin_cells: int = Field(2, ge=0)
+    free_seen_through: bool = Field(True, description="eq. 5 trusts a peer's empty cell only where the "
+                                    "peer's grid knows the next cell outward too (its rays went on past it)")
     sensor_height_m: float = Field(1.73, gt=0,
                                    description="ground below a peer keyframe's origin, for columns")
 
@@ -66,7 +68,8 @@ class RobotMap:
         self.name, self.cfg = name, cfg
         self.motion = MotionFilter(cfg.motion_filter)
         self.points = GlobalMap(cfg.points)
-        self.heights = GlobalHeightMap(cfg.height_cell_m, wall_margin_cells=cfg.free_margin_cells)
+        self.heights = GlobalHeightMap(cfg.height_cell_m, wall_margin_cells=cfg.free_margin_cells,
+                                       seen_through=cfg.free_seen_through)
         self._may_clear: dict[int, np.ndarray] = {}
         self._heights: dict[int, np.ndarray] = {}  # own keyframe points' heights above ground
         self._peer_poses: dict[tuple[str, int], np.ndarray] = {}  # peer keyframe poses, peer odometry frame
