@@ -4,11 +4,15 @@ occupied, with and without the low points that follow their neighbours, judged o
 against the truth, whichever frames become keyframes.
 
     python experiments/cluster_shares.py [--config configs/kitti08_2robots.yaml] [--phases 0,1,2,3]
+        [--run RUN]
 
 Each robot's frames of the config are filtered with ground-truth poses (as
 ``experiments/dynamic_removal.py`` does, the points within the map's 50 m), once for each keyframe
 phase: the keyframe selector started that many frames after the robot's first, so that the keyframes
-fall on other frames, as they do when a run's odometry measures its metres a little differently. The
+fall on other frames, as they do when a run's odometry measures its metres a little differently. With
+``--run`` (a finished run of the same config) each robot's frames are filtered again, at each phase, with
+that run's odometry poses (``robots/<name>/trajectory.npz``), as the run's own motion filter had them:
+phase 0 then makes the run's own keyframes, and the odometry's error joins the worst case. The
 scans' free votes and their occupied votes by gap of every keyframe's tested points are kept
 (:class:`~dslam.mapping.dynamic.Evidence`), then judged again (:func:`~dslam.mapping.dynamic.judge`)
 under each setting of ``mapping.motion_filter.occupied_min_gap_frames``, ``cluster_dynamic_share``,
@@ -32,7 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
 from common import command_line, publish  # noqa: E402
-from dynamic_removal import decide, simulated, simulator_parser  # noqa: E402
+from dynamic_removal import decide, from_run, simulated, simulator_parser  # noqa: E402
 from executors import PoolExecutor, tracked  # noqa: E402
 
 from dslam.core.frame import PointLabel  # noqa: E402
@@ -45,13 +49,14 @@ KEPT_GROUPS = (None, 20, 40, 80)  # points; a car's group of own flags that the 
 STATIC_BUDGET = 0.01  # the goal: at most 1 % of the static points removed
 
 
-def record(ds, cfg, start: int, stop: int, phase: int = 0) -> list[tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                                         Evidence]]:
+def record(ds, cfg, start: int, stop: int, phase: int = 0, poses: np.ndarray | None = None) -> list[
+        tuple[np.ndarray, np.ndarray, np.ndarray, Evidence]]:
     """(cloud, labels, heights over the local ground, evidence) of each keyframe of frames [start, stop),
-    the first no earlier than ``start + phase``; the followers are left to each setting (``heights``)."""
+    the first no earlier than ``start + phase``; the followers are left to each setting (``heights``).
+    ``poses`` (stop - start, 4, 4): the frames' poses (a run's odometry) instead of the ground truth."""
     evidence = {}
     decided, heights = decide(ds, cfg, start, stop, lambda kf, ev: evidence.__setitem__(kf.id, ev),
-                              phase=phase)
+                              poses=poses, phase=phase)
     return [(k.cloud, k.labels, heights[k.id], evidence[k.id]) for k in decided]
 
 
@@ -130,16 +135,31 @@ def _pct(shares: tuple[float, float]) -> str:
     return f"{100 * shares[0]:.2f} / {100 * shares[1]:.2f}"
 
 
-def table(rows: list, names: list[str], base, command: str, phases: list[int]) -> str:
+def conditions(phases: list[int], run: Path | None = None) -> list[tuple[str, int]]:
+    """(poses, phase) of each column of a setting's figures: ground truth at every phase, then, with a
+    ``run``, its odometry at every phase."""
+    return [(p, k) for p in ("truth", *(("odometry",) if run else ())) for k in phases]
+
+
+def _label(condition: tuple[str, int]) -> str:
+    poses, phase = condition
+    return f"phase {phase}" if poses == "truth" else f"{poses}, phase {phase}"
+
+
+def table(rows: list, names: list[str], base, command: str, phases: list[int],
+          run: Path | None = None) -> str:
     """One table for each robot: a line for each (followers, occupied gap, dynamic share), a column for
-    each static share, the worst over the phases; * the config's setting, ^ the one the first robot's
-    frames choose. Then each phase's figures of the chosen setting and of the config's."""
+    each static share, the worst over the :func:`conditions` (the phases, with ``run``'s odometry too); *
+    the config's setting, ^ the one the first robot's frames choose. Then each condition's figures of the
+    chosen setting and of the config's."""
     best = chosen(rows, 0)
     statics = list(STATIC_SHARES)
+    poses = "ground-truth poses" + (f" and the odometry of the run `{run}`" if run else "")
     lines = [f"# The motion filter's votes on a curve\n\n`{command}`\n",
-             "Frame to frame (eq. 4) alone, ground-truth poses, keyframe phases "
+             f"Frame to frame (eq. 4) alone, {poses}, keyframe phases "
              f"{', '.join(map(str, phases))} (the keyframe selector started that many frames after the "
-             "robot's first). Static / dynamic points removed [%], the worst over the phases: the most "
+             "robot's first). Static / dynamic points removed [%], the worst over the phases"
+             f"{' and poses' if run else ''}: the most "
              "static and the fewest dynamic. The occupied gap: only scans at least that many frames from "
              "the keyframe count as seeing a place occupied. * the config's setting; ^ the most dynamic "
              f"points of {names[0]} within 1 % of its static ones in every phase.\n"]
@@ -158,10 +178,10 @@ def table(rows: list, names: list[str], base, command: str, phases: list[int]) -
     config = [i for i, (p, _) in enumerate(rows) if _key(p) == _key(base)]
     picked = [("*^ chosen, the config's" if best in config else "^ chosen", best)] + [
         ("* config", i) for i in config if i != best]
+    columns = [_label(c) for c in conditions(phases, run)]
     lines += ["## By phase\n", "Static / dynamic points removed [%] in each phase.\n",
-              "| setting | followers, groups kept, gap, shares | robot | "
-              + " | ".join(f"phase {k}" for k in phases) + " |",
-              "|---|---|---|" + "---|" * len(phases)]
+              "| setting | followers, groups kept, gap, shares | robot | " + " | ".join(columns) + " |",
+              "|---|---|---|" + "---|" * len(columns)]
     for what, i in picked:
         if i < 0:
             continue
@@ -174,11 +194,14 @@ def table(rows: list, names: list[str], base, command: str, phases: list[int]) -
 
 
 def _curve(job) -> list[tuple[float, float]]:
-    """(static, dynamic) removed under each of :func:`settings` on one robot's frames at one phase."""
-    config, overrides, robot, phase = job
+    """(static, dynamic) removed under each of :func:`settings` on one robot's frames at one phase, with
+    ground-truth poses or (``trajectory``: a run's ``trajectory.npz`` of the robot) its odometry."""
+    config, overrides, robot, phase, trajectory = job
     cfg, ds = simulated(SimpleNamespace(config=config, overrides=overrides), "cluster_shares.py")
     r = cfg.robots[robot]
-    keyframes = record(ds, cfg, r.start, min(r.stop or len(ds), len(ds)), phase)
+    stop = min(r.stop or len(ds), len(ds))
+    poses, _ = from_run(trajectory, "poses", r.start, stop)
+    keyframes = record(ds, cfg, r.start, stop, phase, poses)
     if not keyframes:
         raise SystemExit(f"--phases {phase}: no keyframe on {r.name}'s frames from that phase")
     judged = Judged(keyframes)
@@ -189,6 +212,7 @@ def main(argv=None) -> None:
     ap = simulator_parser(__doc__, "configs/kitti08_2robots.yaml")
     ap.add_argument("--phases", default="0,1,2,3", help="keyframe phases in frames, comma-separated")
     ap.add_argument("--workers", type=int, default=None, help="processes (default: one per job, the cores)")
+    ap.add_argument("--run", type=Path, help="a finished run of the config: its robots' odometry poses too")
     a = ap.parse_args(argv)
     try:
         phases = [int(x) for x in a.phases.split(",")]
@@ -197,13 +221,27 @@ def main(argv=None) -> None:
     if not phases or min(phases) < 0:
         raise SystemExit(f"--phases {a.phases}: give frames of 0 or more, comma-separated")
     cfg, _ = simulated(a, "cluster_shares.py")
-    jobs = [(a.config, a.overrides, robot, k) for robot in range(len(cfg.robots)) for k in phases]
+    if a.run and any(r.reverse for r in cfg.robots):
+        raise SystemExit(f"--run {a.run}: a reversed robot's odometry runs against its frames' order")
+    columns = conditions(phases, a.run)
+    jobs = [(a.config, a.overrides, robot, k, _trajectory(a.run, r.name) if poses == "odometry" else None)
+            for robot, r in enumerate(cfg.robots) for poses, k in columns]
     curves = list(tracked(PoolExecutor(a.workers).map(_curve, jobs), len(jobs), "robots x phases"))
-    by_robot = [curves[r * len(phases):(r + 1) * len(phases)] for r in range(len(cfg.robots))]  # jobs' order
+    n = len(columns)
+    by_robot = [curves[r * n:(r + 1) * n] for r in range(len(cfg.robots))]  # the jobs' order
     rows = [(p, [[curve[i] for curve in robot] for robot in by_robot])
             for i, p in enumerate(settings(cfg.mapping.motion_filter))]
     names = [r.name for r in cfg.robots]
-    publish(a.out, "cluster_shares", table(rows, names, cfg.mapping.motion_filter, command_line(), phases))
+    text = table(rows, names, cfg.mapping.motion_filter, command_line(), phases, a.run)
+    publish(a.out, "cluster_shares", text)
+
+
+def _trajectory(run: Path, robot: str) -> Path:
+    """The run's ``trajectory.npz`` of ``robot``; exits naming it if there is none."""
+    path = run / "robots" / robot / "trajectory.npz"
+    if not path.is_file():
+        raise SystemExit(f"--run {run}: no {path.relative_to(run)} (not a finished run of this config?)")
+    return path
 
 
 if __name__ == "__main__":

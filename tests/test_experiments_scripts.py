@@ -208,6 +208,48 @@ def test_cluster_shares_runs_each_robot_and_phase_and_gathers_them_in_order(tmp_
         cluster_shares.main(["--config", str(config), "--out", str(res), "--phases", "0,x"])
 
 
+def test_cluster_shares_on_a_runs_odometry_makes_the_runs_own_keyframes(tmp_path):
+    """With --run, each robot's frames are filtered again with that run's odometry: at phase 0 the
+    keyframes fall where the run made them, and the odometry column is the filter's own figure on those
+    poses. A run without a robot's trajectory, or a reversed robot, is a one-line error."""
+    import cluster_shares
+    import dynamic_removal
+    from typer.testing import CliRunner
+
+    from dslam.cli.main import app
+    from dslam.config import load_config
+    from dslam.datasets.registry import build_dataset
+
+    config, run, res = _tiny_config(tmp_path), tmp_path / "run", tmp_path / "res"
+    sets = ["robots.1.reverse=false", "dataset.sim.realism=kitti"]
+    options = [x for v in sets for x in ("--set", v)]
+    r = CliRunner().invoke(app, ["run", str(config), "--out", str(run)] + options)
+    assert r.exit_code == 0, r.output
+    cluster_shares.main(["--config", str(config), "--out", str(res), "--phases", "0", "--workers", "1",
+                         "--run", str(run)] + options)
+    text = (res / "cluster_shares.md").read_text()
+    assert "| phase 0 | odometry, phase 0 |" in text and f"the odometry of the run `{run}`" in text
+    cfg = load_config(config, sets)
+    ds, p = build_dataset(cfg.dataset), cfg.mapping.motion_filter
+    for robot in cfg.robots:
+        trajectory = run / "robots" / robot.name / "trajectory.npz"
+        poses, _ = dynamic_removal.from_run(trajectory, "poses", robot.start, robot.stop)
+        decided, _ = dynamic_removal.decide(ds, cfg, robot.start, robot.stop, poses=poses)
+        made = robot.start + np.load(trajectory)["kf_frame_index"]
+        assert [k.frame_index for k in decided] == sorted(made.tolist())
+        truth = cluster_shares.Judged(cluster_shares.record(ds, cfg, robot.start, robot.stop)).removed(p)
+        odometry = cluster_shares.Judged(cluster_shares.record(ds, cfg, robot.start, robot.stop, 0, poses))
+        line = next(x for x in text.splitlines() if "config" in x and f"| {robot.name} |" in x)
+        cells = [truth, odometry.removed(p)]
+        assert cells[0] != cells[1]  # the odometry is not the truth, so poses mixed up show
+        assert line.endswith(" | ".join(f"{100 * s:.2f} / {100 * d:.2f}" for s, d in cells) + " |")
+    (run / "robots" / "r1" / "trajectory.npz").unlink()
+    with pytest.raises(SystemExit, match="no robots/r1/trajectory.npz"):
+        cluster_shares.main(["--config", str(config), "--out", str(res), "--run", str(run)] + options)
+    with pytest.raises(SystemExit, match="reversed robot"):
+        cluster_shares.main(["--config", str(config), "--out", str(res), "--run", str(run)])
+
+
 def test_the_shipped_motion_filter_setting_is_the_curves_pick():
     """cluster_shares.md marks the config's setting (*) and the curve's pick (^) on the same cell in both
     robots' tables and in the by-phase lines, and that cell is today's default: a default changed without
