@@ -14,9 +14,9 @@ tested, since at grazing angles neighbouring beams of the ground legitimately re
 unless the scans that saw its place free outnumber ``occupied_weight`` times those (a leaf inside a tree
 crown: some beams pass its place through a gap, more return from around it).
 
-Only the scans at least ``occupied_min_gap_frames`` (6) from the keyframe count as seeing a place
+Only the scans at least ``occupied_min_gap_frames`` (4) from the keyframe count as seeing a place
 occupied: a car driving beside or ahead of the robot at nearly its speed has hardly moved in the nearer
-scans (at 20 m the margin is 1.1 m, which a car 1.8 m/s faster than the robot covers in 6 frames), so
+scans (at 20 m the margin is 1.1 m, which a car 2.8 m/s faster than the robot covers in 4 frames), so
 their returns at its points say nothing of whether it moves, and they outvoted the free votes of the
 scans farther off. A static surface is seen occupied from the farther scans too. Free votes count from
 every scan.
@@ -32,8 +32,9 @@ parked one, a hedge or a wall joins that object's cluster, whose votes are mostl
 groups of at least that many, which a car's are and a crown's few flagged leaves are not. The untested
 points just under the guard (over ``follow_above_m``) go with most of the tested points within
 ``follow_radius_m``: the low edge of a car, not the road under it. The shares, the groups kept and the
-occupied gap were read off a curve of every setting on simulated KITTI-08 with ground-truth poses, each
-keyframe phase (``experiments/cluster_shares.py``); the figures are in docs/map.md.
+occupied gap were read off a curve of every setting on simulated KITTI-08, with ground-truth poses and with
+a run's odometry, at each keyframe phase (``experiments/cluster_shares.py``); the figures are in
+docs/map.md.
 
 Scans within ``window_frames`` before and after the keyframe are used, one every ``stride_frames``
 counted from the keyframe's own frame, so that every keyframe sees the same gaps (2, 4, ..., 20). Every
@@ -76,14 +77,14 @@ class MotionFilterParams(BaseModel):
     min_votes: int = Field(1, ge=1, description="scans that must see a point's place free")
     occupied_weight: float = Field(1.0, ge=0, description="a point is dynamic only if more scans saw its "
                                    "place free than this times the scans that saw it occupied (0: any free)")
-    occupied_min_gap_frames: int = Field(6, ge=1, description="only scans at least this many frames from "
+    occupied_min_gap_frames: int = Field(4, ge=1, description="only scans at least this many frames from "
                                          "the keyframe count as seeing a place occupied: a car driving at "
                                          "about the robot's speed is still where it was in the nearer ones "
                                          "(gaps are multiples of stride_frames: an odd value acts as the "
                                          "next even one)")
     cluster_m: float | None = Field(0.5, gt=0, description="voxels of the clusters (objects) a keyframe's "
                                     "tested points are split into (None: no clusters)")
-    cluster_dynamic_share: float = Field(0.5, ge=0, lt=1, description="a cluster whose free votes are more "
+    cluster_dynamic_share: float = Field(0.45, ge=0, lt=1, description="a cluster whose free votes are more "
                                          "than this share of all its votes is dynamic as a whole")
     cluster_static_share: float | None = Field(0.3, ge=0, lt=1, description="a cluster whose free votes are "
                                                "less than this share of its votes is static as a whole "
