@@ -18,11 +18,11 @@ scans' free votes and their occupied votes by gap of every keyframe's tested poi
 under each setting of ``mapping.motion_filter.occupied_min_gap_frames``, ``cluster_dynamic_share``,
 ``cluster_static_share`` and ``cluster_keep_points`` (followers over ``follow_above_m``), and, at the
 config's gap and groups kept, without followers. A setting's figure on a robot is its worst over the
-phases: the most static points it removes and the fewest dynamic ones. Writes ``cluster_shares.md``: a
-table of those for each robot, the config's own setting marked, and each phase's figures for the chosen
-setting. The first robot's frames choose the setting (the most dynamic points removed with at most 1 %
-of the static ones, in every phase); the others' tell how well that choice holds on frames it was not
-read from.
+phases (and poses): the most static points it removes and the fewest dynamic ones. Writes
+``cluster_shares.md``: a table of those for each robot, the config's own setting marked, and each
+condition's figures for the chosen setting. The first robot's frames choose the setting (the most dynamic
+points removed with at most 1 % of the static ones, in every condition); the others' tell how well that
+choice holds on frames it was not read from.
 """
 
 from __future__ import annotations
@@ -155,14 +155,14 @@ def table(rows: list, names: list[str], base, command: str, phases: list[int],
     best = chosen(rows, 0)
     statics = list(STATIC_SHARES)
     poses = "ground-truth poses" + (f" and the odometry of the run `{run}`" if run else "")
+    also = " and poses" if run else ""
     lines = [f"# The motion filter's votes on a curve\n\n`{command}`\n",
              f"Frame to frame (eq. 4) alone, {poses}, keyframe phases "
              f"{', '.join(map(str, phases))} (the keyframe selector started that many frames after the "
-             "robot's first). Static / dynamic points removed [%], the worst over the phases"
-             f"{' and poses' if run else ''}: the most "
-             "static and the fewest dynamic. The occupied gap: only scans at least that many frames from "
-             "the keyframe count as seeing a place occupied. * the config's setting; ^ the most dynamic "
-             f"points of {names[0]} within 1 % of its static ones in every phase.\n"]
+             f"robot's first). Static / dynamic points removed [%], the worst over the phases{also}: the "
+             "most static and the fewest dynamic. The occupied gap: only scans at least that many frames "
+             "from the keyframe count as seeing a place occupied. * the config's setting; ^ the most dynamic "
+             f"points of {names[0]} within 1 % of its static ones in every phase{also}.\n"]
     for robot, name in enumerate(names):
         head = " | ".join(f"static {_none(v)}" for v in statics)
         lines += [f"## {name}\n", "| followers over [m] | groups kept [points] | occupied gap | dynamic "
@@ -179,7 +179,7 @@ def table(rows: list, names: list[str], base, command: str, phases: list[int],
     picked = [("*^ chosen, the config's" if best in config else "^ chosen", best)] + [
         ("* config", i) for i in config if i != best]
     columns = [_label(c) for c in conditions(phases, run)]
-    lines += ["## By phase\n", "Static / dynamic points removed [%] in each phase.\n",
+    lines += ["## By phase\n", f"Static / dynamic points removed [%] in each phase{also}.\n",
               "| setting | followers, groups kept, gap, shares | robot | " + " | ".join(columns) + " |",
               "|---|---|---|" + "---|" * len(columns)]
     for what, i in picked:
@@ -221,8 +221,8 @@ def main(argv=None) -> None:
     if not phases or min(phases) < 0:
         raise SystemExit(f"--phases {a.phases}: give frames of 0 or more, comma-separated")
     cfg, _ = simulated(a, "cluster_shares.py")
-    if a.run and any(r.reverse for r in cfg.robots):
-        raise SystemExit(f"--run {a.run}: a reversed robot's odometry runs against its frames' order")
+    if a.run:
+        _check_run(a.run, cfg)
     columns = conditions(phases, a.run)
     jobs = [(a.config, a.overrides, robot, k, _trajectory(a.run, r.name) if poses == "odometry" else None)
             for robot, r in enumerate(cfg.robots) for poses, k in columns]
@@ -234,6 +234,22 @@ def main(argv=None) -> None:
     names = [r.name for r in cfg.robots]
     text = table(rows, names, cfg.mapping.motion_filter, command_line(), phases, a.run)
     publish(a.out, "cluster_shares", text)
+
+
+def _check_run(run: Path, cfg) -> None:
+    """Exits unless ``run`` is a run of the config's robots (names, frames; none reversed)."""
+    import yaml
+
+    if any(r.reverse for r in cfg.robots):
+        raise SystemExit(f"--run {run}: a reversed robot's odometry runs against its frames' order")
+    try:
+        ran = (yaml.safe_load((run / "config.yaml").read_text()) or {}).get("robots") or []
+        ran = [(r["name"], r.get("start", 0), r.get("stop"), bool(r.get("reverse", False))) for r in ran]
+    except (OSError, yaml.YAMLError, AttributeError, KeyError, TypeError) as e:
+        raise SystemExit(f"--run {run}: no readable config.yaml of a run ({type(e).__name__}: {e})") from None
+    ours = [(r.name, r.start, r.stop, r.reverse) for r in cfg.robots]
+    if ran != ours:
+        raise SystemExit(f"--run {run}: its robots {ran} are not the config's {ours}")
 
 
 def _trajectory(run: Path, robot: str) -> Path:

@@ -93,7 +93,8 @@ def from_run(path: Path | None, what: str, start: int, stop: int) -> tuple[np.nd
         raise SystemExit(f"{path}: not a run's trajectory.npz with odometry and kf_frame_index "
                          f"({type(e).__name__}: {e})") from None
     if len(odometry) < stop - start:
-        raise SystemExit(f"{path}: {len(odometry)} frames, fewer than --start {start} to --stop {stop}")
+        raise SystemExit(f"{path}: {len(odometry)} frames, fewer than the {stop - start} of frames "
+                         f"[{start}, {stop})")
     poses = odometry[: stop - start] if what in ("poses", "both") else None
     frames = {start + int(k) for k in kf_frames} if what in ("keyframes", "both") else None
     return poses, frames

@@ -84,3 +84,14 @@ def test_the_runs_own_margin_gives_the_runs_own_figures(tiny_run, tmp_path):
     assert "| r0 | 2 | yes | with eq. 5 |" in text and "that eq. 5 alone removed (margin 1)" in text
     with pytest.raises(SystemExit, match="only wider margins"):
         eq5_margin.main(["--run", str(tiny_run), "--margins", "0", "--out", str(tmp_path)])
+
+
+def test_a_run_without_seen_through_gets_a_row_with_it():
+    """The table of a run that counted every empty cell says so and lists the seen-through replay beside
+    its own margin."""
+    r = _robot(unknown_columns=(6,))
+    rows = {"r0": {(1, t): eq5_margin.with_margin(r, 1, seen_through=t) for t in (False, True)}}
+    text = eq5_margin.table(rows, {}, 1, "cmd", through=False)
+    assert "counted its peers' empty cells whether seen through or not" in text
+    assert "| r0 | 1 | no | with eq. 5 | 66.67 % |" in text and "| r0 | 1 | yes | with eq. 5 | 33.33 % |" in text
+    assert "only where seen through" in eq5_margin.table(rows, {}, 1, "cmd", through=True)

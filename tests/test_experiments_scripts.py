@@ -243,6 +243,9 @@ def test_cluster_shares_on_a_runs_odometry_makes_the_runs_own_keyframes(tmp_path
         cells = [truth, odometry.removed(p)]
         assert cells[0] != cells[1]  # the odometry is not the truth, so poses mixed up show
         assert line.endswith(" | ".join(f"{100 * s:.2f} / {100 * d:.2f}" for s, d in cells) + " |")
+    with pytest.raises(SystemExit, match="are not the config's"):
+        cluster_shares.main(["--config", str(config), "--out", str(res), "--run", str(run)] + options
+                            + ["--set", "robots.1.start=71"])
     (run / "robots" / "r1" / "trajectory.npz").unlink()
     with pytest.raises(SystemExit, match="no robots/r1/trajectory.npz"):
         cluster_shares.main(["--config", str(config), "--out", str(res), "--run", str(run)] + options)

@@ -71,16 +71,12 @@ def test_a_peers_empty_cell_counts_only_where_its_rays_went_on_past_it():
     """r1 saw the ground up to a glass front along column 14 that returned nothing, and nothing behind it
     (unknown), while at rows 0-4 a gap let its rays on to a wall at column 18. r0 saw a wall standing in
     column 13 (its glass front, a metre off in r0's frame). Seen through, only the cells whose next cell
-    outward r1 knows count: the wall at row 10 stays, the one in the gap and the near cells are cleared."""
-    from dslam.mapping.height_map import known_beyond
+    outward r1 saw count: the wall at row 10 stays, the one in the gap and the near cells are cleared."""
     from dslam.mapping.robot_map import MapConfig, RobotMap
 
     free = [(r, c) for r in range(20) for c in range(10, 14)]
     free += [(r, c) for r in range(5) for c in range(14, 18)]
     g = _grid({(r, 18): 3.0 for r in range(5)}, free)
-    beyond = known_beyond(g)
-    assert not beyond[10, 13] and beyond[10, 12] and beyond[2, 13] and beyond[2, 17]
-    assert beyond[10, 10]  # the cell at the origin's corner looks outward along its diagonal
     pts = np.array([[13 - 10 + 0.5, 10 - 10 + 0.5, 1.0],  # at the glass front, row 10
                     [13 - 10 + 0.5, 2 - 10 + 0.5, 1.0],  # the same column in the gap
                     [11 - 10 + 0.5, 10 - 10 + 0.5, 1.0]])  # nearer the observer
@@ -92,3 +88,28 @@ def test_a_peers_empty_cell_counts_only_where_its_rays_went_on_past_it():
     assert cleared == {False: [True, True, True], True: [False, True, True]}
     assert RobotMap("r0", MapConfig()).heights.seen_through and MapConfig().free_seen_through
     assert not RobotMap("r0", MapConfig(free_seen_through=False)).heights.seen_through
+
+
+def test_the_next_cell_outward_is_the_first_one_the_line_from_the_origin_enters():
+    """Off the diagonals the line leaves a cell into the neighbour along the axis it runs closer to, not
+    into the diagonal one; a cell only crossed by a ray (free, no height) counts as seen, the grid's
+    outer ring has no next cell inside it, and the origin's own cell (an odd grid) counts."""
+    from dslam.mapping.height_map import seen_beyond
+
+    def all_seen():
+        return _grid({}, [(r, c) for r in range(20) for c in range(20)])  # the origin at (10, 10)
+
+    ring = np.ones((20, 20), bool)
+    ring[1:19, 1:19] = False
+    assert (seen_beyond(all_seen()) == ~ring).all()
+    g = all_seen()  # (13, 14)'s centre is at (4.5, 3.5): the line runs closer to x, so (13, 15) is next
+    g.heights[13, 15], g.free[13, 15] = np.nan, False
+    assert not seen_beyond(g)[13, 14] and seen_beyond(g)[14, 15]
+    g.free[13, 15] = True  # crossed by a ray, no height: seen
+    assert seen_beyond(g)[13, 14]
+    g = all_seen()
+    g.heights[14, 15], g.free[14, 15] = np.nan, False  # the diagonal neighbour is not the next cell
+    assert seen_beyond(g)[13, 14]
+    odd = HeightGrid(np.full((5, 5), np.nan, np.float32), np.zeros((5, 5), bool), 1.0)
+    odd.heights[2, 2] = 0.0
+    assert seen_beyond(odd)[2, 2] and seen_beyond(odd).sum() == 1

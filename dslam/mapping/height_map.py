@@ -15,9 +15,11 @@ the receiver can tell the two apart, since crossed-only cells carry no height. C
 either (a wall's cell half seen; the robot map sets ``mapping.free_margin_cells``), points near the ground
 are never cleared, nor points higher than ``clear_below_m`` (an empty road seen from a car says little
 about the tree crown over it). With ``seen_through`` (``mapping.free_seen_through``) an empty cell counts
-only where the observer's grid also knows the next cell outward from its keyframe's origin: its rays went
-on past the cell. Where they did not, they may have ended on something that returned nothing (a glass
-front, a dark wall at grazing incidence) standing in the cell behind the ground they did return from.
+only where the observer also saw the next cell outward from its keyframe's origin (:func:`seen_beyond`),
+a sign that its rays went on past the cell. Where none did, they may have ended on something that
+returned nothing (a glass front, a wall at grazing incidence) standing behind the ground they returned
+from. The observer's own grids go through the same rules, so the free cells of a robot's exported
+occupancy map are the ones eq. 5 trusts.
 """
 
 from __future__ import annotations
@@ -76,7 +78,7 @@ class GlobalHeightMap:
         near_wall = binary_dilation(occupied, iterations=self.margin) if self.margin else occupied
         usable = grid.free & known & ~near_wall  # observed empty, not merely crossed by a ray
         if self.seen_through:
-            usable &= known_beyond(grid)
+            usable &= seen_beyond(grid)
         keep = known | usable
         xy = grid.centres()[keep]
         self.anchors[key] = _GridAnchor(xy, np.where(known, grid.heights, np.nan)[keep], usable[keep],
@@ -115,17 +117,24 @@ class GlobalHeightMap:
         return out
 
 
-def known_beyond(grid: HeightGrid) -> np.ndarray:
-    """(ny, nx) bool: cells whose next cell outward (one cell length further from the grid's origin, the
-    keyframe's LiDAR, along the line through the cell's centre) is inside the grid and known. The cell at
-    the origin has no outward direction and counts as seen through."""
+def seen_beyond(grid: HeightGrid) -> np.ndarray:
+    """(ny, nx) bool: cells whose next cell outward is inside the grid and was seen (a return landed there,
+    or a ray crossed it low: known or free). The next cell outward is the first one that the line from the
+    grid's origin (the keyframe's LiDAR) through the cell's centre enters after leaving the cell: the
+    neighbour along the axis the line runs closer to, the diagonal one where it runs through the corner.
+    The cell at the origin (odd grids) has no outward direction and counts as seen through."""
+    ny, nx = grid.shape
     centres = grid.centres()
-    r = np.linalg.norm(centres, axis=-1, keepdims=True)
-    beyond = centres + centres / np.maximum(r, 1e-9) * grid.cell_m
-    ix, iy, inside = grid.cell_of(beyond.reshape(-1, 2))
-    out = np.zeros(len(ix), bool)
-    out[inside] = np.isfinite(grid.heights[iy[inside], ix[inside]])
-    return out.reshape(grid.shape) | (r[..., 0] < 1e-9)
+    x, y = centres[..., 0], centres[..., 1]
+    step_x = np.where(np.abs(x) >= np.abs(y), np.sign(x), 0).astype(np.int64)
+    step_y = np.where(np.abs(y) >= np.abs(x), np.sign(y), 0).astype(np.int64)
+    iy, ix = np.indices((ny, nx))
+    jx, jy = ix + step_x, iy + step_y
+    inside = (jx >= 0) & (jx < nx) & (jy >= 0) & (jy < ny)
+    seen = np.isfinite(grid.heights) | grid.free
+    out = np.zeros((ny, nx), bool)
+    out[inside] = seen[jy[inside], jx[inside]]
+    return out | ((step_x == 0) & (step_y == 0))
 
 
 def cleared_by_others(raster: HeightRaster, robot: str, points_shared: np.ndarray,
