@@ -31,8 +31,8 @@ def _get(d: dict, *keys):
     return d
 
 
-def _pct(v) -> str:
-    return "n/a" if v is None else f"{100 * v:.1f} %"
+def _pct(v, digits: int = 1) -> str:
+    return "n/a" if v is None else f"{100 * v:.{digits}f} %"
 
 
 def robot_rows(s: dict, r: str) -> list[tuple[str, str]]:
@@ -49,7 +49,7 @@ def robot_rows(s: dict, r: str) -> list[tuple[str, str]]:
          f"{fmt(rb.get('ate_joint_rmse_m'), 3)} ({fmt(rb.get('odometry_ate_joint_rmse_m'), 3)})"),
         ("loops accepted", str(_get(s, "loops", "per_robot", r, "accepted"))),
         ("dynamic / static / changed / mixed-return points removed (eq. 5)",
-         f"{_pct(dyn.get('dynamic_removed'))} / {_pct(dyn.get('static_removed'))} / "
+         f"{_pct(dyn.get('dynamic_removed'))} / {_pct(dyn.get('static_removed'), 2)} / "
          f"{_pct(dyn.get('changed_removed'))} / {_pct(dyn.get('mixed_removed'))}"),
         ("map distance to the truth, median / p95 [m]",
          f"{fmt(acc.get('median_m'))} / {fmt(acc.get('p95_m'))}"),

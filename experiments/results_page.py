@@ -48,10 +48,10 @@ EXPERIMENTS = [  # (results file, what it reproduces, command)
     ("dynamic_removal.md", "which points dynamic point removal takes, against the simulator's truth",
      ["experiments/dynamic_removal.py"]),
     ("cluster_shares.md", "the motion filter's cluster vote, occupied gap and low followers, every setting "
-     "on one curve, each judged by its worst keyframe phase",
-     ["experiments/cluster_shares.py"]),
-    ("eq5_margin.md", "what eq. 5 removes from the demo's map, and with a wider margin around obstacles",
-     ["experiments/eq5_margin.py", "--run", "results"]),
+     "on one curve, each judged by its worst keyframe phase, with ground-truth poses and the demo's odometry",
+     ["experiments/cluster_shares.py", "--run", "results"]),
+    ("eq5_margin.md", "what eq. 5 removes from the demo's map, and with a wider margin around obstacles or "
+     "only the empty cells seen through", ["experiments/eq5_margin.py", "--run", "results"]),
     ("scaling.md", "teams of 1, 2, 4 and 8 robots on one procedural city", ["experiments/scaling.py"]),
     ("loop_noise.md", "the loop factors' noise from measured residuals", ["experiments/loop_noise.py"]),
     ("bench_merge_cli.md", "dslam merge-grids as a whole command on a 540 x 540 pair",
@@ -252,7 +252,14 @@ joined its cluster and was cleared with it), and the curve, sweeping that too, p
 0.5 / 0.3: on r0's frames at worst 0.99 / 95.68 % over the phases, on r1's 0.94 / 96.59 %; here 0.70 %
 and 97.4 %, on frames 100-400 1.34 % and 94.5 %. On the
 demo's map (da269b4) 95.4 / 97.2 % of the dynamic points and 1.03 / 1.01 % of the static ones: both
-robots meet the dynamic goal and miss the static one, by 0.03 and 0.01 points.
+robots meet the dynamic goal and miss the static one, by 0.03 and 0.01 points. Since d86da1f the curve
+judges each setting on the demo's odometry too (`--run`, the worst over four phases with either poses)
+and picks gap 4 with shares 0.45 / 0.3: on r0's frames at worst 0.98 / 95.05 %, on r1's 0.95 / 96.42 %;
+and since ed72f78 (corrected in fc0fffa) eq. 5 counts a peer's empty cell only where the peer saw the next cell outward too (a
+building face a robot grazed returned nothing, so the ground at its foot looked empty; [eq5_margin.md](#eq5_marginmd)).
+Here 0.73 % and 97.0 %, on frames 100-400 1.31 % and 94.3 %. On the demo's map (fc0fffa) 95.4 / 97.2 %
+of the dynamic points and 0.99 / 0.98 % of the static ones: both robots meet both goals on this run, r0
+by 0.012 points of static, on the run it chose the setting on.
 
 [Repeatability](#repeatabilitymd) is on `kitti`: 12 robot runs at d4476e0 (the two laser blocks, issue
 16's back end), mean joint ATE 0.497 m, variance 0.038, 95 % CI [0.373, 0.621], beside the paper's 0.550

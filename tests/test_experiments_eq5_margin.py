@@ -93,5 +93,6 @@ def test_a_run_without_seen_through_gets_a_row_with_it():
     rows = {"r0": {(1, t): eq5_margin.with_margin(r, 1, seen_through=t) for t in (False, True)}}
     text = eq5_margin.table(rows, {}, 1, "cmd", through=False)
     assert "counted its peers' empty cells whether seen through or not" in text
-    assert "| r0 | 1 | no | with eq. 5 | 66.67 % |" in text and "| r0 | 1 | yes | with eq. 5 | 33.33 % |" in text
+    assert "| r0 | 1 | no | with eq. 5 | 66.67 % |" in text
+    assert "| r0 | 1 | yes | with eq. 5 | 33.33 % |" in text
     assert "only where seen through" in eq5_margin.table(rows, {}, 1, "cmd", through=True)

@@ -676,6 +676,11 @@ def test_presets_on_a_tiny_input(tmp_path):
     r0 = [f"{s['robots']['r0']['rpe_trans_percent']:.3f}" for s in (ideal, kitti)]
     assert f"| r0: odometry drift (RPE) [%] | {r0[0]} | {r0[1]} |" in text  # read from both runs
     assert "| loops accepted / false |" in text
+    removed = {"dynamic_removed": 0.9538, "static_removed": 0.00988, "changed_removed": 0.089}
+    rows = dict(presets.robot_rows({"robots": {"r0": {}}, "map": {"r0": {"dynamic": {
+        "with_multi_robot": removed}}}}, "r0"))
+    assert rows["dynamic / static / changed / mixed-return points removed (eq. 5)"] == (
+        "95.4 % / 0.99 % / 8.9 % / n/a")  # static to two decimals: the goal is at most 1 %
 
 
 def test_an_identical_run_of_another_experiment_is_linked_and_a_stale_link_taken_away(tmp_path):

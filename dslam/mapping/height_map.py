@@ -118,11 +118,12 @@ class GlobalHeightMap:
 
 
 def seen_beyond(grid: HeightGrid) -> np.ndarray:
-    """(ny, nx) bool: cells whose next cell outward is inside the grid and was seen (a return landed there,
-    or a ray crossed it low: known or free). The next cell outward is the first one that the line from the
-    grid's origin (the keyframe's LiDAR) through the cell's centre enters after leaving the cell: the
-    neighbour along the axis the line runs closer to, the diagonal one where it runs through the corner.
-    The cell at the origin (odd grids) has no outward direction and counts as seen through."""
+    """(ny, nx) bool: cells whose next cell outward is inside the grid and was seen (a return of the
+    stacked keyframes landed there, or a ray of the keyframe's own scan crossed it low: known or free).
+    The next cell outward is the first one that the line from the grid's origin (the keyframe's LiDAR)
+    through the cell's centre enters after leaving the cell: the neighbour along the axis the line runs
+    closer to, the diagonal one where it runs through the corner. The cell at the origin (odd grids) has
+    no outward direction and counts as seen through."""
     ny, nx = grid.shape
     centres = grid.centres()
     x, y = centres[..., 0], centres[..., 1]
