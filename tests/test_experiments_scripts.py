@@ -151,7 +151,8 @@ def test_cluster_shares_judges_the_recorded_evidence_as_the_filter_does(tmp_path
     assert cluster_shares.worst([(0.002, 0.97), (0.004, 0.95), (0.003, 0.96)]) == (0.004, 0.95)
     other = p.model_copy(update=dict(cluster_static_share=0.15))
     rows = [(p, [[(0.02, 0.99)], [(0.1, 0.2)]]), (other, [[(0.009, 0.90)], [(0.3, 0.4)]]),
-            (other.model_copy(update=dict(occupied_min_gap_frames=4)), [[(0.008, 0.95)], [(0.5, 0.6)]])]
+            (other.model_copy(update=dict(occupied_min_gap_frames=p.occupied_min_gap_frames + 2)),
+             [[(0.008, 0.95)], [(0.5, 0.6)]])]
     assert cluster_shares.chosen(rows, 0) == 2
     text = cluster_shares.table(rows, ["r0", "r1"], p, "cmd", [0])
     assert text.count("| 2.00 / 99.00* |") == 1 and text.count("0.80 / 95.00^") == 1
