@@ -45,7 +45,7 @@ class MapConfig(BaseModel):
     # docs/map.md).
     free_margin_cells: int = Field(2, ge=0)
     free_seen_through: bool = Field(True, description="eq. 5 trusts a peer's empty cell only where the "
-                                    "peer's grid knows the next cell outward too (its rays went on past it)")
+                                    "peer saw the next cell outward too (a sign its rays went on past it)")
     sensor_height_m: float = Field(1.73, gt=0,
                                    description="ground below a peer keyframe's origin, for columns")
 
