@@ -96,3 +96,18 @@ def test_a_run_without_seen_through_gets_a_row_with_it():
     assert "| r0 | 1 | no | with eq. 5 | 66.67 % |" in text
     assert "| r0 | 1 | yes | with eq. 5 | 33.33 % |" in text
     assert "only where seen through" in eq5_margin.table(rows, {}, 1, "cmd", through=True)
+
+
+def test_main_replays_seen_through_for_a_run_made_without_it(tmp_path):
+    """A run from before the rule (or with it off) gets the seen-through row at its own margin, and only
+    there: the wider margins stay as the run counted its cells."""
+    out = tmp_path / "out"
+    r = CliRunner().invoke(app, ["run", str(_tiny_config(tmp_path)), "--out", str(out),
+                                 "--set", "mapping.free_seen_through=false"])
+    assert r.exit_code == 0, r.output
+    assert not eq5_margin.run_seen_through(eq5_margin.run_mapping(out))
+    eq5_margin.main(["--run", str(out), "--margins", "3", "--out", str(tmp_path)])
+    text = (tmp_path / "eq5_margin.md").read_text()
+    assert "whether seen through or not" in text
+    assert "| r0 | 2 | no | with eq. 5 |" in text and "| r0 | 3 | no | with eq. 5 |" in text
+    assert "| r0 | 2 | yes | with eq. 5 |" in text and "| r0 | 3 | yes |" not in text
