@@ -238,16 +238,16 @@ def main(argv=None) -> None:
 
 def _check_run(run: Path, cfg) -> None:
     """Exits unless ``run`` is a run of the config's robots (names, frames; none reversed)."""
-    import yaml
+    from dslam.config import load_config
+    from dslam.core.errors import ConfigError
 
     if any(r.reverse for r in cfg.robots):
         raise SystemExit(f"--run {run}: a reversed robot's odometry runs against its frames' order")
     try:
-        ran = (yaml.safe_load((run / "config.yaml").read_text()) or {}).get("robots") or []
-        ran = [(r["name"], r.get("start", 0), r.get("stop"), bool(r.get("reverse", False))) for r in ran]
-    except (OSError, yaml.YAMLError, AttributeError, KeyError, TypeError) as e:
-        raise SystemExit(f"--run {run}: no readable config.yaml of a run ({type(e).__name__}: {e})") from None
-    ours = [(r.name, r.start, r.stop, r.reverse) for r in cfg.robots]
+        ran = load_config(run / "config.yaml").robots
+    except ConfigError as e:
+        raise SystemExit(f"--run {run}: no readable config.yaml of a run ({e})") from None
+    ran, ours = ([(r.name, r.start, r.stop, r.reverse) for r in robots] for robots in (ran, cfg.robots))
     if ran != ours:
         raise SystemExit(f"--run {run}: its robots {ran} are not the config's {ours}")
 
