@@ -2,15 +2,18 @@
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
 from dslam.core.errors import ConfigError
 from dslam.core.frame import PointLabel
+from dslam.core.geometry import rot_z
 from dslam.sim.lidar import Lidar, make_scene
 from dslam.sim.params import SensorParams
 from dslam.sim.primitives import MeshBuilder
 from dslam.sim.sensor_model import (
     MIXED_OFF_SURFACE_M,
     Calibration,
+    CanopyDepth,
     Returns,
     SensorEffects,
     Sweep,
@@ -41,6 +44,12 @@ def _sensor(**effects):
 def _at(x=0.0):
     T = np.eye(4)
     T[0, 3] = x
+    return T
+
+
+def _lateral(y):
+    T = np.eye(4)
+    T[1, 3] = y
     return T
 
 
@@ -222,6 +231,49 @@ def test_canopy_returns_spread_in_depth_and_differ_from_scan_to_scan():
     assert not np.allclose(a[: min(len(a), len(b))], b[: min(len(a), len(b))])
 
 
+def test_a_frozen_canopy_returns_the_same_leaves_on_every_scan_and_to_every_sensor():
+    crown, surf = _wall(20.0, Surface.FOLIAGE)
+    frozen = Returns(canopy_penetration=True, canopy_depth=CanopyDepth.FROZEN)
+    lidar = Lidar(SensorParams(**BASE, effects=SensorEffects(returns=frozen)))
+    a = lidar.render(crown, _at(), 0, surfaces=surf).points
+    depth = np.linalg.norm(a, axis=1) * (1.0 - 20.0 / a[:, 0])  # along the beam, behind the crown's face
+    assert depth.min() > -1e-3 and 0.55 < np.median(depth) < 0.9 and 2.0 < depth.max() <= 3.0 + 1e-3
+    # the same pose on a later scan, or another robot's sensor (another seed) there: the same leaves
+    assert np.array_equal(a, lidar.render(crown, _at(), 1, surfaces=surf).points)
+    other = Lidar(SensorParams(**{**BASE, "seed": 7}, effects=SensorEffects(returns=frozen)))
+    assert np.array_equal(a, other.render(crown, _at(), 0, surfaces=surf).points)
+    # moved sideways, each laser's beam enters the crown elsewhere: a centimetre over, mostly the leaf it
+    # met before; half a metre over, other leaves
+    def same_leaf(dy):
+        b = lidar.render(crown, _at(), 2, surfaces=surf).points if dy == 0 else lidar.render(
+            crown, _lateral(dy), 2, surfaces=surf).points
+        db = np.linalg.norm(b, axis=1) * (1.0 - 20.0 / b[:, 0])
+        ua, ub = a / np.linalg.norm(a, axis=1)[:, None], b / np.linalg.norm(b, axis=1)[:, None]
+        gap, i = cKDTree(ua).query(ub)  # the same laser and column: the same direction
+        return np.mean(np.abs(db - depth[i])[gap < 1e-6] < 1e-3)
+
+    assert same_leaf(0.0) == 1.0 and same_leaf(0.01) > 0.8 and same_leaf(0.5) < 0.1
+
+
+def test_a_frozen_hedge_returns_from_the_leaves_behind_where_each_beam_enters_it():
+    from dslam.sim.canopy import frozen_depth
+
+    hedge, surf = _wall(20.0, Surface.HEDGE)
+    T = _lateral(1.5)
+    T[:3, :3] = rot_z(0.3)[:3, :3]
+    T[0, 3] = 2.0
+    frozen = Returns(canopy_penetration=True, canopy_depth=CanopyDepth.FROZEN)
+    pts = Lidar(SensorParams(**BASE, effects=SensorEffects(returns=frozen))).render(hedge, T, 0,
+                                                                                     surfaces=surf).points
+    world = pts @ T[:3, :3].T + T[:3, 3]
+    d = (world - T[:3, 3]) / np.linalg.norm(pts, axis=1)[:, None]
+    face = (20.0 - T[0, 3]) / d[:, 0]  # along each beam, to the hedge's face (world x = 20)
+    expected = frozen_depth(T[:3, 3] + face[:, None] * d, d, np.full(len(d), 0.3), 0.1)
+    got = np.linalg.norm(pts, axis=1) - face
+    assert np.mean(np.abs(got - expected) < 1e-3) > 0.99  # the hedge's 0.3 m, from its world entry point
+    assert 0.15 < np.median(got) < 0.26 and got.max() <= 0.9 + 1e-3
+
+
 def test_the_same_frame_renders_the_same_scan():
     from dslam.sim.realism import Realism, effects_of
 
@@ -257,3 +309,10 @@ def test_both_presets_resolve_and_a_bad_realism_setting_names_its_key():
     with pytest.raises(ConfigError, match="dataset.sim.sensor.effects.returns.beam_divergence_mrad"):
         validate({"robots": robots, "dataset": {"sim": {"sensor": {"effects": {"returns": {
             "beam_divergence_mrad": -1}}}}}})
+    frozen = validate({"robots": robots, "dataset": {"sim": {"realism": "kitti", "sensor": {"effects": {
+        "returns": {"canopy_depth": "frozen"}}}}}}).dataset.sim.sensor.effects.returns
+    assert frozen.canopy_depth is CanopyDepth.FROZEN and frozen.canopy_penetration
+    assert kitti.sensor.effects.returns.canopy_depth is CanopyDepth.PER_SCAN  # the preset keeps fresh draws
+    for key, bad in (("canopy_depth", "leafy"), ("canopy_leaf_m", 0.0)):
+        with pytest.raises(ConfigError, match=f"dataset.sim.sensor.effects.returns.{key}"):
+            validate({"robots": robots, "dataset": {"sim": {"sensor": {"effects": {"returns": {key: bad}}}}}})

@@ -18,9 +18,10 @@ import numpy as np
 import open3d as o3d
 
 from dslam.core.frame import PointLabel
-from dslam.sim import sweep
+from dslam.sim import canopy, sweep
 from dslam.sim.sensor_model import (
     MIXED_OFF_SURFACE_M,
+    CanopyDepth,
     SweepMode,
     incidence_sigma,
     mix_edges,
@@ -80,15 +81,16 @@ class EffectsRenderer:
                                       sw.nav_velocity_sigma_mps, sw.nav_yaw_rate_sigma_dps, 1.0 / p.rate_hz)
             T_mid_col = _with_error(np.linalg.inv(T_mid)[None] @ poses, E, lid.fraction)
         offset = int(np.random.default_rng([p.seed, int(frame_index)]).integers(lid.table_size))
-        hit, points, stamps = self._returns(directions, rng_hit, label, normals, refl, spec, depth, T_mid_col,
-                                            offset, int(frame_index), corrected)
+        hit, points, stamps = self._returns(rays[:, :3], directions, rng_hit, label, normals, refl, spec,
+                                            depth, T_mid_col, offset, int(frame_index), corrected)
         return Scan(points, label.take(hit), stamps)
 
-    def _returns(self, directions, rng_hit, label, normals, refl, spec, depth, T_mid_col, offset, frame_index,
-                 corrected):
-        """(ray indices, points, per-point times) of the beams that return, from the cast's ranges
-        ``rng_hit``, labels and what they hit (ranges and labels changed in place), the points along the
-        sensor's reported ray directions, or those ``corrected`` for its vertical-angle error."""
+    def _returns(self, origins, directions, rng_hit, label, normals, refl, spec, depth, T_mid_col, offset,
+                 frame_index, corrected):
+        """(ray indices, points, per-point times) of the beams that return, from the world rays
+        (``origins``, ``directions``), the cast's ranges ``rng_hit``, labels and what they hit (ranges and
+        labels changed in place), the points along the sensor's reported ray directions, or those
+        ``corrected`` for its vertical-angle error."""
         lid = self.lidar
         p, r = lid.params, lid.params.effects.returns
         B, A = p.beams, p.azimuth_steps
@@ -101,7 +103,14 @@ class EffectsRenderer:
         porous = np.flatnonzero(depth > 0) if r.canopy_penetration else np.zeros(0, np.int64)
         if len(porous):
             dp = depth[porous]
-            rng_hit[porous] += np.minimum(rng.exponential(dp), 3.0 * dp)
+            if r.canopy_depth is CanopyDepth.FROZEN:  # where the beams enter: hits only, not misses
+                i = np.flatnonzero(np.isfinite(rng_hit[porous]))
+                porous, dp = porous[i], dp[i]
+                d = directions[porous].astype(np.float64)
+                entry = origins[porous] + rng_hit[porous, None] * d
+                rng_hit[porous] += canopy.frozen_depth(entry, d, dp, r.canopy_leaf_m)
+            else:
+                rng_hit[porous] += canopy.per_scan_depth(dp, rng)
         if r.mixed_returns:
             rng_hit, mixed, nearer, apart = mix_edges(rng_hit, B, r.beam_divergence_mrad, A,
                                                       r.mixed_min_gap_m, rng)

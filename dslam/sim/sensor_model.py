@@ -74,6 +74,13 @@ class Sweep(_Strict):
     nav_yaw_rate_sigma_dps: float = Field(0.0, ge=0, le=10)
 
 
+class CanopyDepth(str, Enum):
+    """How deep beams go into porous surfaces (:mod:`dslam.sim.canopy`)."""
+
+    PER_SCAN = "per_scan"  # a fresh draw for every beam of every scan
+    FROZEN = "frozen"  # the leaves fixed in the world: the depth a function of where and how a beam enters
+
+
 class Returns(_Strict):
     """Range noise from the footprint, the detection threshold and mixed returns (see the module)."""
 
@@ -88,6 +95,9 @@ class Returns(_Strict):
     mixed_min_gap_m: float = Field(0.5, gt=0)
     canopy_penetration: bool = Field(False, description="beams enter porous surfaces (tree crowns, "
                                      "bushes) by their penetration depth (dslam.sim.surfaces)")
+    canopy_depth: CanopyDepth = CanopyDepth.PER_SCAN
+    canopy_leaf_m: float = Field(0.1, gt=0, le=1, description="a leaf's size: the voxel of the frozen "
+                                 "canopy (m); broad leaves of lime, maple and plane trees are 6-12 cm")
 
 
 class SensorEffects(_Strict):
