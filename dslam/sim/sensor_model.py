@@ -96,8 +96,9 @@ class Returns(_Strict):
     canopy_penetration: bool = Field(False, description="beams enter porous surfaces (tree crowns, "
                                      "bushes) by their penetration depth (dslam.sim.surfaces)")
     canopy_depth: CanopyDepth = CanopyDepth.PER_SCAN
-    canopy_leaf_m: float = Field(0.1, gt=0, le=1, description="a leaf's size: the voxel of the frozen "
-                                 "canopy (m); broad leaves of lime, maple and plane trees are 6-12 cm")
+    canopy_leaf_m: float = Field(0.1, gt=0, le=0.3, description="a leaf's size: the voxel of the frozen "
+                                 "canopy (m), at most a hedge's mean depth; an assumption: lime and maple "
+                                 "leaves are 5-15 cm across")
 
 
 class SensorEffects(_Strict):
