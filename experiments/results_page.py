@@ -513,8 +513,8 @@ verified candidate.
   two settings, 47 min). A quarter of real KITTI's vegetation takes the calibration past its goal, while
   the real scans hold four times as much at 0.50 %. Partly through the canopy model: on 08 with
   penetration off the gardens add about 0.025 points (0.422 against about 0.40 %), with it 0.063 (one
-  pair of runs each). Not through fresh depth draws on every scan: frozen leaves (next item) leave the
-  gardens' extra drift as it was. The demo with the gardens ([presets_gardens](results/presets_gardens/presets.md),
+  pair of runs each). Not through fresh depth draws on every scan: frozen leaves (next item) do not
+  shrink the gardens' extra drift on 08. The demo with the gardens ([presets_gardens](results/presets_gardens/presets.md),
   `presets.py --presets kitti` with the two settings) still meets its goals, within a rerun's spread of
   the run without: 74 loops (76), 0 false, recall@1 0.886 (0.841); PCM 0 of 22; eq. 5 removes 95.1 /
   96.3 % of the dynamic points and 0.94 / 0.91 % of the static ones. Rendering (`python
@@ -528,16 +528,17 @@ verified candidate.
   leaves in leaf-sized voxels fixed in the world, a beam returning from the first it meets, the same free
   path as the per-scan draw. KISS-ICP on 08: 0.478 % instead of 0.514 without the gardens, 0.575 instead
   of 0.577 with them; with the gardens on 00-10 ([realism_frozen_gardens](results/realism_frozen_gardens/realism.md),
-  the realism command with the three settings) 0.669 % on average instead of 0.685 (+35 %, still outside
-  the goal), lower on 9 of 11 sequences. An earlier hash of the leaves gave 0.451 and 0.537 on 08: the
-  leaf field's draw moves 08 as much as freezing does. The gardens add 0.097 points on 08 with frozen
-  leaves against 0.063 with fresh draws, so the fresh draws are not why they raise the drift; with
-  penetration off they add about 0.025; horizontal drift 0.33 % on average (0.35 with fresh draws).
+  `realism.py --no-effects --workers 2` with the frozen and the two garden settings) 0.669 % on average instead of 0.685 (+35 %, still outside
+  the goal), lower on 9 of 11 sequences. An earlier hash, without the correction for slanted beams, gave
+  0.451 and 0.537 on 08: the hash moves 08 as much as freezing does. The gardens add 0.097 points on 08
+  with frozen leaves (0.085 with the earlier hash) against 0.063 with fresh draws, so freezing does not
+  remove it (08 only, one run each); with penetration off they add about 0.025; horizontal drift 0.33 % on average (0.35 with fresh draws).
   Rendering (`python experiments/bench_sim.py --config configs/kitti08_2robots.yaml --frames 400`, with
-  and without the `--set`, three pairs alternating, on a busy machine: `ideal` between 37.5 and 49.5):
-  `kitti` with traffic 36.9, 32.0 and 38.4 scans/s frozen (median 36.9) against 44.6, 36.8 and 37.6
-  (37.6); the walk itself takes 2.2-2.9 ms for 6,000 porous beams (a scan's share on 08), about a tenth of
-  a scan's rendering.
+  and without the `--set`, three pairs alternating, on a busy machine: `ideal`, which the setting then
+  also changed, 44.9-49.5 without and 37.5-48.7 with): `kitti` with traffic 36.9, 32.0 and 38.4 scans/s
+  frozen (median 36.9) against 44.6, 36.8 and 37.6 (37.6), no measurable cost; `frozen_depth` alone
+  (`timeit`, 6,000 random beams, about the beams of one scan on 08 that enter a plant) takes 2.2-2.9 ms,
+  about a tenth of a scan's rendering.
 - **The HDL-64E's two laser blocks** (issue 15, a22cc11, `dataset.sim.sensor.block_split_deg`;
   [realism.md](#realismmd): `python experiments/realism.py --no-effects --workers 2 --set
   odometry.registration.max_num_threads=1`, then the two rows on 08 by `--effects "two laser

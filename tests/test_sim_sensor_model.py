@@ -313,6 +313,9 @@ def test_both_presets_resolve_and_a_bad_realism_setting_names_its_key():
         "returns": {"canopy_depth": "frozen"}}}}}}).dataset.sim.sensor.effects.returns
     assert frozen.canopy_depth is CanopyDepth.FROZEN and frozen.canopy_penetration
     assert kitti.sensor.effects.returns.canopy_depth is CanopyDepth.PER_SCAN  # the preset keeps fresh draws
+    # the canopy's model alone switches no effect on: the ideal sensor stays ideal (and renders as such)
+    assert SensorEffects(returns=Returns(canopy_depth=CanopyDepth.FROZEN, canopy_leaf_m=0.05)).ideal
+    assert not SensorEffects(returns=Returns(canopy_penetration=True)).ideal
     for key, bad in (("canopy_depth", "leafy"), ("canopy_leaf_m", 0.0)):
         with pytest.raises(ConfigError, match=f"dataset.sim.sensor.effects.returns.{key}"):
             validate({"robots": robots, "dataset": {"sim": {"sensor": {"effects": {"returns": {key: bad}}}}}})

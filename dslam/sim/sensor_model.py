@@ -101,6 +101,9 @@ class Returns(_Strict):
                                  "leaves are 5-15 cm across")
 
 
+_CANOPY_MODEL = ("canopy_depth", "canopy_leaf_m")  # read only when canopy_penetration is on
+
+
 class SensorEffects(_Strict):
     calibration: Calibration = Calibration()
     sweep: Sweep = Sweep()
@@ -108,7 +111,11 @@ class SensorEffects(_Strict):
 
     @property
     def ideal(self) -> bool:
-        return self == SensorEffects()
+        """No effect on. The canopy's model and leaf size do not count while penetration is off."""
+        r = self.returns
+        if not r.canopy_penetration:
+            r = r.model_copy(update={k: Returns.model_fields[k].default for k in _CANOPY_MODEL})
+        return self.model_copy(update={"returns": r}) == SensorEffects()
 
 
 def laser_offsets(c: Calibration, beams: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
