@@ -528,11 +528,12 @@ verified candidate.
   leaves in leaf-sized voxels fixed in the world, a beam returning from the first it meets, the same free
   path as the per-scan draw. KISS-ICP on 08: 0.478 % instead of 0.514 without the gardens, 0.575 instead
   of 0.577 with them; with the gardens on 00-10 ([realism_frozen_gardens](results/realism_frozen_gardens/realism.md),
-  `realism.py --no-effects --workers 2` with the frozen and the two garden settings) 0.669 % on average instead of 0.685 (+35 %, still outside
-  the goal), lower on 9 of 11 sequences. An earlier hash, without the correction for slanted beams, gave
+  `realism.py --no-effects --workers 2` with the frozen and the two garden settings) 0.669 % on
+  average instead of 0.685 (+35 %, still outside the goal), lower on 9 of 11 sequences. An earlier hash, without the correction for slanted beams, gave
   0.451 and 0.537 on 08: the hash moves 08 as much as freezing does. The gardens add 0.097 points on 08
   with frozen leaves (0.085 with the earlier hash) against 0.063 with fresh draws, so freezing does not
-  remove it (08 only, one run each); with penetration off they add about 0.025; horizontal drift 0.33 % on average (0.35 with fresh draws).
+  remove it (08 only, one run each); with penetration off they add about 0.025; horizontal drift 0.33 %
+  on average (0.35 with fresh draws).
   Rendering (`python experiments/bench_sim.py --config configs/kitti08_2robots.yaml --frames 400`, with
   and without the `--set`, three pairs alternating, on a busy machine: `ideal`, which the setting then
   also changed, 44.9-49.5 without and 37.5-48.7 with): `kitti` with traffic 36.9, 32.0 and 38.4 scans/s
